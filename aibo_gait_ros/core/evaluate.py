@@ -208,12 +208,21 @@ def _twist_or_none(v: np.ndarray | None) -> dict[str, float] | None:
     return _twist(*v)
 
 
+def turned(yaw: np.ndarray) -> float:
+    """Signed yaw change (rad) along a sequence of frame yaws, each step wrapped to (−π, π]:
+    more than half a turn in a window is counted, not folded (2 rad/s for 3 s is 6 rad)."""
+    y = np.asarray(yaw, dtype=float)
+    if len(y) < 2:
+        return 0.0
+    return float(np.sum(np.remainder(np.diff(y) + math.pi, 2.0 * math.pi) - math.pi))
+
+
 def truth_speed(trial: Trial, i0: int, i1: int) -> np.ndarray:
     """Ground-truth (x, y, θ) speed between frames i0 and i1, in the mean heading's frame."""
     p0, p1 = trial.truth_pose[i0], trial.truth_pose[i1]
     t = max((i1 - i0) * FRAME_DT, FRAME_DT)
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-    dyaw = math.remainder(p1[2] - p0[2], 2.0 * math.pi)
+    dyaw = turned(trial.truth_pose[i0:i1 + 1, 2])
     heading = p0[2] + 0.5 * dyaw
     c, s = math.cos(heading), math.sin(heading)
     return np.array([(c * dx + s * dy) / t, (-s * dx + c * dy) / t, dyaw / t])
