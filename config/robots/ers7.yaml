@@ -5,6 +5,7 @@
 #   [RS]  rUNSWift 2005, anorth/runswift-2005 robot/share/RobotDef.h and
 #         robot/actuatorControl/legsGeometry.cc (from Sony's ERS-7 model information)
 #   [SONY] Sony ERS-7 model information / product specification (mass 1.65 kg, size 180×317×278 mm)
+#   [WB]  the Webots ERS-7 model (cyberbotics/webots AiboErs7.proto, Physics nodes: masses)
 #   [EST] an estimate, with the reasoning next to it. These are the numbers to retune with the
 #         walking engine (mass distribution, friction, servo gains); keep them here, not in code.
 name: ers7
@@ -57,13 +58,20 @@ geometry:
   tail_radius: 10.0          # [EST]
 
 mass:
-  # Total 1.65 kg [SONY]. Split [EST]: the rotator and abductor servos are in the trunk, the knee
-  # servo in the upper leg; lower legs are plastic shells with the paw switch.
-  trunk: 0.95
-  head: 0.20
-  tail: 0.02
-  upper_leg: 0.08
-  lower_leg: 0.04
+  # Total 1.65 kg [SONY]. Split [WB]: the Webots ERS-7 model, cyberbotics/webots
+  # projects/robots/sony/aibo/protos/AiboErs7.proto (commit 2fd38a08, R2023b), Physics nodes:
+  # body 0.613 + the four hip-joint links J1 0.05 each (they sit at the hips, so they ride with
+  # the trunk here) = 0.813; head 0.19 + neck tilt 0.015 + head pan 0.01 + ears 2 × 0.005 =
+  # 0.225; tail 0.001 + 0.005; upper leg (J2) 0.073; lower leg with paw (J3) 0.073, its centre
+  # of mass 40 mm down the lower leg. Sum 1.628 kg; the 22 g to Sony's 1.65 kg go to the trunk
+  # (0.835). Before (an [EST] split 0.95 / 0.20 / 0.02 /
+  # 0.08 / 0.04): fitness-validity Spearman 0.59 / 0.74 / 0.53 on 60 perturbations at seeds
+  # 0 / 1 / 2, with this split 0.78 / 0.73 / 0.55 (docs/NOTES-sim.md, "Mass split").
+  trunk: 0.835
+  head: 0.225
+  tail: 0.006
+  upper_leg: 0.073
+  lower_leg: 0.073
 
 joints:
   # Software limits, degrees, in the Aibo's own sign conventions (kinematics.py docstring) [TK].
