@@ -10,6 +10,15 @@ executed request) — and compared with the true trunk pose over the same interv
 * ``heading_error_deg_per_m``: |final yaw error| / true path length (deg/m);
 * ``heading_error_pct``: |yaw error| / |true yaw change| × 100 (turning runs).
 
+Calibrated variants (``calibrate=True``, the default): for every (robot, gait) of RUNS a
+calibration (core.odometry_calibration: per-axis gains, weighted least squares against the
+truth) is fitted on walks with seeds ``seed+1 .. seed+3`` — never the evaluated seed — and
+applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_cal_eh``
+(the exact variant's x/y with the executed turn rate, each with its fitted gain: odom's
+``heading_source: executed``) and, so the comparison stays fair, ``forward_cal`` (the executed
+request with gains fitted the same way). The slippery runs use the normal carpet's
+calibration (a team calibrates on its carpet, then the carpet changes).
+
 Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
 than forward odometry on the slippery carpet.
 """
@@ -21,12 +30,16 @@ from typing import Any
 import numpy as np
 
 from aibo_gait_ros.core.evaluate import Trial, run_trial, slippery
-from aibo_gait_ros.core.odometry import _advance
+from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist
+from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibration_walks,
+                                                     fit_calibration, merge_samples,
+                                                     step_samples)
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
 VARIANTS = ('exact', 'paper', 'swing', 'forward')
+CALIBRATED = ('exact_cal', 'exact_cal_eh', 'forward_cal')
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)
 RUNS = (
@@ -53,8 +66,36 @@ def _relative(pose0: np.ndarray, pose: np.ndarray) -> np.ndarray:
                      math.remainder(pose[2] - pose0[2], 2 * math.pi)])
 
 
-def evaluate_trial(trial: Trial, skip: float = 1.0) -> dict[str, Any]:
-    """Integrate each odometry over the steps after ``skip`` s; errors against ground truth."""
+def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: float = 8.0,
+                 skip: float = 1.0) -> dict[str, OdometryCalibration]:
+    """The three calibrations of CALIBRATED for one gait, fitted on walks with ``seeds``."""
+    gait = load_gait(config_dir() / 'gaits' / f'{gait_stem}.yaml')
+    trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds)
+    samples = merge_samples(step_samples(t, skip=skip) for t in trials)
+    truth = f'simulator ground truth, seeds {" ".join(map(str, seeds))}'
+    fwd = dict(samples, measured=samples['executed'])
+    return {
+        'exact_cal': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth),
+        'exact_cal_eh': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
+                                        heading_source='executed'),
+        'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth),
+    }
+
+
+def _twist_of(variant: str, step: Any, cals: dict[str, OdometryCalibration]) -> np.ndarray:
+    if variant in cals:
+        cfg = cals[variant].apply(OdometryConfig())
+        m = step.executed if variant == 'forward_cal' else step.measured_exact
+        return calibrated_twist(cfg, m, step.executed)
+    return {'exact': step.measured_exact, 'paper': step.measured, 'swing': step.measured_swing,
+            'forward': step.executed}[variant]
+
+
+def evaluate_trial(trial: Trial, skip: float = 1.0,
+                   cals: dict[str, OdometryCalibration] | None = None) -> dict[str, Any]:
+    """Integrate each odometry over the steps after ``skip`` s; errors against ground truth.
+    ``cals``: calibrated variants to add (name → calibration, see :func:`calibrations`)."""
+    cals = cals or {}
     steps = [s for s in trial.steps if s.start >= skip - 1e-9]
     if not steps:
         return {'steps': 0}
@@ -72,11 +113,10 @@ def evaluate_trial(trial: Trial, skip: float = 1.0) -> dict[str, Any]:
         'true_speed': [float(v) for v in (final / max(steps[-1].end - steps[0].start, 1e-9))],
         'mean_paw_slip_mps': [float(v) for v in trial.mean_slip[2:]],
     }
-    for v in VARIANTS:
+    for v in VARIANTS + tuple(cals):
         pose = np.zeros(3)
         for s in steps:
-            tw = {'exact': s.measured_exact, 'paper': s.measured, 'swing': s.measured_swing,
-                  'forward': s.executed}[v]
+            tw = _twist_of(v, s, cals)
             if not (s.valid and np.all(np.isfinite(tw))):
                 tw = s.executed if np.all(np.isfinite(s.executed)) else np.zeros(3)
             pose, _ = _advance(pose, tw, s.duration)
@@ -93,7 +133,8 @@ def evaluate_trial(trial: Trial, skip: float = 1.0) -> dict[str, Any]:
 
 def run_one(robot: str, gait_stem: str, request: tuple[float, float, float],
             friction: float | None = None, *, seconds: float = 8.0, seed: int = 0,
-            skip: float = 1.0) -> dict[str, Any]:
+            skip: float = 1.0, cals: dict[str, OdometryCalibration] | None = None
+            ) -> dict[str, Any]:
     """One run: simulate and compare (field protocol off, sensor noise on)."""
     from aibo_gait_ros.core.sim.aibo_sim import SimOptions
     from aibo_gait_ros.core.sim.field import FieldOptions
@@ -104,17 +145,27 @@ def run_one(robot: str, gait_stem: str, request: tuple[float, float, float],
     trial = run_trial(cfg, gait, seconds=seconds, request=request, seed=seed,
                       sim_options=SimOptions(field=FieldOptions(enabled=False)),
                       fitness_odometry=(), until_reported=0.0)
-    out = evaluate_trial(trial, skip)
+    out = evaluate_trial(trial, skip, cals)
     out.update(robot=robot, gait=gait_stem, request=list(request),
                friction=cfg.contact.friction[0], fell=bool(trial.fallen.any()))
     return out
 
 
-def run(seconds: float = 8.0, seed: int = 0, skip: float = 1.0) -> dict[str, Any]:
+def run(seconds: float = 8.0, seed: int = 0, skip: float = 1.0,
+        calibrate: bool = True) -> dict[str, Any]:
     """All RUNS; the JSON of ``aibo-gait bench odometry``."""
     runs: dict[str, Any] = {}
+    fitted: dict[tuple[str, str], dict[str, OdometryCalibration]] = {}
+    train = (seed + 1, seed + 2, seed + 3)
     for name, robot, gait, req, friction, kind in RUNS:
-        r = run_one(robot, gait, req, friction, seconds=seconds, seed=seed, skip=skip)
+        if calibrate and (robot, gait) not in fitted:
+            fitted[(robot, gait)] = calibrations(robot, gait, train, seconds, skip)
+        cals = fitted.get((robot, gait), {})
+        r = run_one(robot, gait, req, friction, seconds=seconds, seed=seed, skip=skip,
+                    cals=cals)
+        r['calibration'] = {k: {'scale': list(c.scale), 'heading_source': c.heading_source,
+                                'twist_std': [math.sqrt(v) for v in c.twist_variance],
+                                'steps': c.steps, 'truth': c.truth} for k, c in cals.items()}
         r['kind'] = kind
         ex = r.get('exact', {})
         metric = ex.get('heading_error_pct') if kind == 'turning' else ex.get(
@@ -122,25 +173,37 @@ def run(seconds: float = 8.0, seed: int = 0, skip: float = 1.0) -> dict[str, Any
         r['goal_pct'] = GOALS[kind]
         r['goal_metric'] = 'heading_error_pct' if kind == 'turning' else 'distance_error_pct'
         r['goal_met'] = bool(metric is not None and metric <= GOALS[kind])
+        for v in CALIBRATED:
+            if v in r:
+                m = r[v].get('heading_error_pct') if kind == 'turning' else r[v].get(
+                    'distance_error_pct')
+                r[v]['goal_met'] = bool(m is not None and m <= GOALS[kind])
         if friction is not None:
             fw = r.get('forward', {}).get('distance_error_pct')
             r['better_than_forward'] = bool(metric is not None and fw is not None and metric < fw)
         runs[name] = r
     return {'benchmark': 'odometry', 'seconds': seconds, 'seed': seed, 'skip': skip,
-            'runs': runs}
+            'calibration_seeds': list(train) if calibrate else [], 'runs': runs}
 
 
 def summary(result: dict[str, Any]) -> str:
-    lines = [f'{"run":28s} {"kind":9s} ' + ' '.join(f'{v:>17s}' for v in VARIANTS),
-             f'{"":28s} {"":9s} ' + ' '.join(f'{"dist% hdg°/m":>17s}' for _ in VARIANTS)]
+    names = list(VARIANTS) + [v for v in CALIBRATED
+                              if any(v in r for r in result['runs'].values())]
+    lines = [f'{"run":28s} {"kind":9s} ' + ' '.join(f'{v:>17s}' for v in names),
+             f'{"":28s} {"":9s} ' + ' '.join(f'{"dist% hdg°/m":>17s}' for _ in names)]
     for name, r in result['runs'].items():
         cells = []
-        for v in VARIANTS:
+        for v in names:
             e = r.get(v, {})
             h = e.get('heading_error_pct')
             cells.append(f'{e.get("distance_error_pct", math.nan):7.1f} '
                          f'{e.get("heading_error_deg_per_m", math.nan):5.1f}'
                          + (f'({h:3.0f}%)' if h is not None else '      '))
         lines.append(f'{name:28s} {r["kind"]:9s} ' + ' '.join(f'{c:>17s}' for c in cells)
-                     + f'  goal {"met" if r["goal_met"] else "MISSED"}')
+                     + f'  goal {"met" if r["goal_met"] else "MISSED"}'
+                     + (f' (exact_cal {"met" if r["exact_cal"]["goal_met"] else "MISSED"})'
+                        if 'exact_cal' in r else ''))
+    if result.get('calibration_seeds'):
+        lines.append(f'calibrated variants: gains fitted on seeds '
+                     f'{result["calibration_seeds"]}, evaluated on seed {result["seed"]}')
     return '\n'.join(lines)

@@ -365,6 +365,7 @@ class StepUpdate:
 _SEGMENTATIONS = ('phase', 'contact')
 _SOURCES = ('exact', 'swing', 'paper')
 _INVALID_POLICIES = ('forward', 'hold')
+_HEADING_SOURCES = ('measured', 'executed')
 
 
 @dataclass(frozen=True)
@@ -395,6 +396,15 @@ class OdometryConfig:
     odom_source: str = 'exact'
     #: an invalid step moves the pose by the executed request ('forward') or not at all ('hold')
     invalid_policy: str = 'forward'
+    #: calibration gains on the ``odom`` twist (x, y, θ) of a valid step, from walks with a
+    #: measured truth (``aibo-gait calibrate-odometry``, core.odometry_calibration); (1, 1, 1):
+    #: uncalibrated. The step results (``step_odometry``) are never scaled.
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    #: where ``odom``'s turn rate comes from: 'measured' (the hind feet, as ``odom_source``) or
+    #: 'executed' (the request after the engine's limits, × scale[2]): the feet's turn rate
+    #: rests on two feet 0.12 m apart whose stances do not overlap in a trot, so walking
+    #: straight it is noisy (docs/NOTES-odometry-fitness.md, "Calibration")
+    heading_source: str = 'measured'
     #: s of sim time past a step's end after which it is closed even if a stream lags behind
     max_wait: float = 0.5
     #: contact mode: the hind foot whose touchdowns delimit steps ('left' or 'right')
@@ -422,6 +432,12 @@ class OdometryConfig:
             raise OdometryError(f'invalid_policy must be one of {_INVALID_POLICIES}')
         if self.reference_foot not in ('left', 'right'):
             raise OdometryError("reference_foot must be 'left' or 'right'")
+        if self.heading_source not in _HEADING_SOURCES:
+            raise OdometryError(f'heading_source must be one of {_HEADING_SOURCES}')
+        scale = tuple(float(v) for v in self.scale)
+        if len(scale) != 3 or not all(math.isfinite(v) and 0.0 < v < 10.0 for v in scale):
+            raise OdometryError(f'scale must be three gains in (0, 10), got {list(self.scale)}')
+        object.__setattr__(self, 'scale', scale)
         if not self.frame_dt > 0 or not self.max_gap_frames >= 1.0:
             raise OdometryError('frame_dt must be > 0 and max_gap_frames >= 1')
         if self.debounce_frames < 0 or self.max_contact_switches < 2:
@@ -501,6 +517,16 @@ class _Step:
 class _Pose:
     pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
     cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+
+def calibrated_twist(cfg: OdometryConfig, measured: np.ndarray, executed: np.ndarray
+                     ) -> np.ndarray:
+    """The ``odom`` twist of a valid step: ``measured`` (x, y, θ) with ``cfg.scale`` applied,
+    its θ taken from ``executed`` when ``cfg.heading_source`` is 'executed' (and finite)."""
+    out = np.asarray(measured, dtype=float).copy()
+    if cfg.heading_source == 'executed' and math.isfinite(float(executed[2])):
+        out[2] = float(executed[2])
+    return out * np.asarray(cfg.scale)
 
 
 def _advance(pose: np.ndarray, twist: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -852,7 +878,7 @@ class OdometryEstimator:
                   'paper': step.measured}[cfg.odom_source]
         factor = 1.0
         if step.valid and np.all(np.isfinite(chosen)):
-            twist, source = chosen, cfg.odom_source
+            twist, source = calibrated_twist(cfg, chosen, step.executed), cfg.odom_source
         elif cfg.invalid_policy == 'forward' and np.all(np.isfinite(step.executed)):
             twist, source, factor = step.executed, 'forward', cfg.invalid_cov_factor
         else:

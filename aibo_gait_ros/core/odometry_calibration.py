@@ -1,0 +1,217 @@
+"""Odometry calibration: per-axis gains and measured step noise for the ``odom`` output.
+
+The hind-foot odometry of one gait reads each axis with a gain that is not 1 (on the
+simulated ERS-7 start gait: forward 1.05, sideways 0.85, turning 0.88 of the truth; docs/
+NOTES-odometry-fitness.md, "Calibration"), and its noise per step is what a localization
+filter needs as the twist covariance. A team measures both the way it calibrates any
+odometry: walk the gait forward, sideways and turning, measure where the robot really went
+(tape measure, an overhead camera, or here the simulator's ground truth), and fit.
+
+* :func:`step_samples` — per valid step of a :class:`~aibo_gait_ros.core.evaluate.Trial`: the
+  measured twist (the ``odom_source`` variant), the executed request and the true twist over
+  the same frames (in the step's mean heading).
+* :func:`fit_calibration` — the weighted least-squares gain of each axis (truth ≈ g · measured,
+  through the origin, weights = step durations), and the residual variance per axis.
+* :func:`calibrate` — simulated walks of one gait in the standard motions on training seeds,
+  then :func:`fit_calibration`.
+* :func:`save_calibration` / :func:`load_calibration` — a small YAML file (the odometry node's
+  ``calibration_file``), :meth:`OdometryCalibration.apply` — an :class:`OdometryConfig` with it.
+
+A calibration belongs to one robot, one gait and one carpet. No rclpy here.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import yaml
+
+from aibo_gait_ros.core.errors import OdometryError
+from aibo_gait_ros.core.odometry import OdometryConfig
+
+#: The walks of :func:`calibrate`, as fractions of the robot's "as fast as possible" forward
+#: speed (x, y) and rad/s (θ): forward, both sideways, both turns, two curves, a diagonal.
+MOTIONS: tuple[tuple[float, float, float], ...] = (
+    (1.0, 0.0, 0.0), (0.0, 0.5, 0.0), (0.0, -0.5, 0.0), (0.0, 0.0, 2.0), (0.0, 0.0, -2.0),
+    (0.5, 0.0, 1.0), (0.5, 0.0, -1.0), (0.5, 0.25, 0.0))
+
+AXES = ('x', 'y', 'theta')
+
+
+@dataclass(frozen=True)
+class OdometryCalibration:
+    """Gains and step noise of one gait's odometry (SI: m/s, rad/s)."""
+
+    robot: str
+    gait: str
+    odom_source: str = 'exact'
+    heading_source: str = 'measured'
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    #: variance of the calibrated step twist's error, per axis: (m/s)², (m/s)², (rad/s)²
+    twist_variance: tuple[float, float, float] = (0.02 ** 2, 0.02 ** 2, 0.1 ** 2)
+    steps: int = 0
+    #: where the truth came from (e.g. "simulator ground truth, seeds 1 2 3")
+    truth: str = ''
+
+    def apply(self, config: OdometryConfig | None = None) -> OdometryConfig:
+        """``config`` (default settings if None) with this calibration's source, heading
+        source, gains and twist variance."""
+        base = config or OdometryConfig()
+        return dataclasses.replace(base, odom_source=self.odom_source,
+                                   heading_source=self.heading_source, scale=self.scale,
+                                   twist_variance=self.twist_variance)
+
+
+def _truth_twist(trial: Any, start: float, end: float) -> np.ndarray:
+    i0, i1 = trial.frame_at(start), trial.frame_at(end)
+    p0, p1 = trial.truth_pose[i0], trial.truth_pose[i1]
+    t = max(end - start, 1e-9)
+    from aibo_gait_ros.core.evaluate import turned
+    dyaw = turned(trial.truth_pose[i0:i1 + 1, 2])
+    h = float(p0[2]) + 0.5 * dyaw
+    c, s = math.cos(h), math.sin(h)
+    dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
+    return np.array([(c * dx + s * dy) / t, (-s * dx + c * dy) / t, dyaw / t])
+
+
+def step_samples(trial: Any, *, odom_source: str = 'exact', skip: float = 1.0
+                 ) -> dict[str, np.ndarray]:
+    """Valid steps of ``trial`` after ``skip`` s: ``measured`` (n, 3), ``executed`` (n, 3),
+    ``truth`` (n, 3) and ``duration`` (n,)."""
+    rows: dict[str, list] = {'measured': [], 'executed': [], 'truth': [], 'duration': []}
+    for st in trial.steps:
+        m = {'exact': st.measured_exact, 'swing': st.measured_swing,
+             'paper': st.measured}[odom_source]
+        if st.start < skip - 1e-9 or not st.valid or not np.all(np.isfinite(m)) \
+                or not np.all(np.isfinite(st.executed)) or st.duration <= 0:
+            continue
+        rows['measured'].append(np.asarray(m, dtype=float))
+        rows['executed'].append(np.asarray(st.executed, dtype=float))
+        rows['truth'].append(_truth_twist(trial, st.start, st.end))
+        rows['duration'].append(float(st.duration))
+    return {k: np.array(v, dtype=float).reshape(-1, 3) if k != 'duration'
+            else np.array(v, dtype=float) for k, v in rows.items()}
+
+
+def merge_samples(samples: Iterable[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Concatenate the arrays of several :func:`step_samples` results."""
+    items = list(samples)
+    if not items:
+        raise OdometryError('no step samples to merge')
+    return {k: np.concatenate([s[k] for s in items]) for k in items[0]}
+
+
+def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
+                    odom_source: str = 'exact', heading_source: str = 'measured',
+                    truth: str = '', min_signal: float = 1e-4) -> OdometryCalibration:
+    """Per-axis gains g = Σ w·m·t / Σ w·m² (weights w = step durations) and the residual
+    variance Σ w·(t − g·m)² / Σ w of each axis. θ is fitted against the executed turn rate when
+    ``heading_source`` is 'executed'. An axis the walks hardly moved along (Σ w·m² below
+    ``min_signal``) keeps gain 1. At least 3 steps are needed."""
+    m = np.array(samples['measured'], dtype=float, copy=True)
+    t, w = samples['truth'], samples['duration']
+    if len(w) < 3:
+        raise OdometryError(f'calibration needs at least 3 valid steps, got {len(w)}')
+    if heading_source == 'executed':
+        m[:, 2] = samples['executed'][:, 2]
+    gains, var = [], []
+    for k in range(3):
+        den = float(np.sum(w * m[:, k] ** 2))
+        g = float(np.sum(w * m[:, k] * t[:, k]) / den) if den > min_signal else 1.0
+        if not (math.isfinite(g) and 0.0 < g < 10.0):
+            raise OdometryError(f'calibration gain of {AXES[k]} is {g:.3g}: the measured '
+                                f'{AXES[k]} speed does not follow the truth')
+        gains.append(g)
+        var.append(float(np.sum(w * (t[:, k] - g * m[:, k]) ** 2) / np.sum(w)))
+    return OdometryCalibration(robot=robot, gait=gait, odom_source=odom_source,
+                               heading_source=heading_source, scale=tuple(gains),
+                               twist_variance=tuple(max(v, 1e-8) for v in var),
+                               steps=int(len(w)), truth=truth)
+
+
+def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: float = 8.0,
+                      motions: Sequence[tuple[float, float, float]] = MOTIONS,
+                      robot_config: Any = None) -> list[Any]:
+    """Simulated walks (field protocol off, sensor noise on) of ``gait`` in each of
+    ``motions`` for every seed: the trials :func:`calibrate` fits on."""
+    from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial
+    from aibo_gait_ros.core.sim import FieldOptions, SimOptions
+    top = as_fast_as_possible(robot)[0]
+    trials = []
+    for seed in seeds:
+        for fx, fy, th in motions:
+            trials.append(run_trial(robot_config or robot, gait, seconds=seconds,
+                                    request=(fx * top, fy * top, th), seed=int(seed),
+                                    sim_options=SimOptions(field=FieldOptions(enabled=False)),
+                                    fitness_odometry=(), until_reported=0.0))
+    return trials
+
+
+def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
+              seconds: float = 8.0, odom_source: str = 'exact',
+              heading_source: str = 'measured', skip: float = 1.0) -> OdometryCalibration:
+    """Calibrate ``gait`` (a GaitSet) on the simulated ``robot`` from :func:`calibration_walks`
+    on ``seeds`` against the simulator's ground truth."""
+    trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds)
+    samples = merge_samples(step_samples(tr, odom_source=odom_source, skip=skip)
+                            for tr in trials)
+    return fit_calibration(samples, robot=robot, gait=getattr(gait, 'gait_id', str(gait)),
+                           odom_source=odom_source, heading_source=heading_source,
+                           truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
+                                 f'on seeds {" ".join(str(s) for s in seeds)}')
+
+
+def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
+    """Write ``cal`` as YAML (units in the keys' comments of the file header)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {'robot': cal.robot, 'gait': cal.gait, 'odom_source': cal.odom_source,
+            'heading_source': cal.heading_source,
+            'scale': {a: float(v) for a, v in zip(AXES, cal.scale)},
+            'twist_variance': {a: float(v) for a, v in zip(AXES, cal.twist_variance)},
+            'steps': cal.steps, 'truth': cal.truth}
+    header = ('# Odometry calibration of one gait (aibo-gait calibrate-odometry).\n'
+              '# scale: gains on the odom twist (1 = uncalibrated); twist_variance: (m/s)^2,\n'
+              '# (m/s)^2, (rad/s)^2 of a calibrated step. Load with the odometry_estimator\n'
+              '# parameter calibration_file.\n')
+    path.write_text(header + yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def load_calibration(path: str | Path) -> OdometryCalibration:
+    """Read a file written by :func:`save_calibration` (or by hand: robot, gait, scale with
+    x/y/theta; the rest optional). Raises :class:`OdometryError` with the reason."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise OdometryError(f'cannot read calibration {path}: {exc}') from None
+    if not isinstance(data, dict) or 'scale' not in data:
+        raise OdometryError(f'{path}: not an odometry calibration (no "scale")')
+
+    def triple(key: str, default: tuple[float, float, float]) -> tuple[float, float, float]:
+        v = data.get(key)
+        if v is None:
+            return default
+        try:
+            out = tuple(float(v[a]) for a in AXES) if isinstance(v, dict) else tuple(
+                float(x) for x in v)
+        except (KeyError, TypeError, ValueError):
+            raise OdometryError(f'{path}: {key} must have x, y, theta numbers') from None
+        if len(out) != 3 or not all(math.isfinite(x) and x > 0 for x in out):
+            raise OdometryError(f'{path}: {key} must be three positive numbers, got {v}')
+        return out  # type: ignore[return-value]
+
+    cal = OdometryCalibration(
+        robot=str(data.get('robot', '')), gait=str(data.get('gait', '')),
+        odom_source=str(data.get('odom_source', 'exact')),
+        heading_source=str(data.get('heading_source', 'measured')),
+        scale=triple('scale', (1.0, 1.0, 1.0)),
+        twist_variance=triple('twist_variance', OdometryCalibration.twist_variance),
+        steps=int(data.get('steps', 0)), truth=str(data.get('truth', '')))
+    cal.apply()     # validates source, heading source and gains
+    return cal

@@ -1,0 +1,151 @@
+"""Odometry calibration: the gains by hand, the file, the estimator using it, and on the simulator."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from odostreams import phases, run, trot
+
+from aibo_gait_ros.core.errors import OdometryError
+from aibo_gait_ros.core.evaluate import turned
+from aibo_gait_ros.core.odometry import OdometryConfig, OdometryEstimator, calibrated_twist
+from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, fit_calibration,
+                                                     load_calibration, merge_samples,
+                                                     save_calibration)
+
+
+def _samples(measured, truth, duration=None, executed=None):
+    m = np.asarray(measured, dtype=float)
+    return {'measured': m, 'truth': np.asarray(truth, dtype=float),
+            'executed': np.asarray(m if executed is None else executed, dtype=float),
+            'duration': np.full(len(m), 0.64) if duration is None else np.asarray(duration)}
+
+
+def test_gains_recover_a_known_per_axis_error():
+    """Odometry reading x 1.05, y 0.85, θ 0.80 of the truth → gains 1/1.05, 1/0.85, 1/0.8,
+    residual variance 0 (the numbers are the test's own, exact by construction)."""
+    truth = np.array([[0.3, 0.0, 0.0], [0.0, 0.15, 0.05], [0.0, 0.0, 1.2], [0.2, 0.1, 0.6]])
+    measured = truth * [1.05, 0.85, 0.80]
+    cal = fit_calibration(_samples(measured, truth), robot='ers7', gait='g')
+    np.testing.assert_allclose(cal.scale, [1 / 1.05, 1 / 0.85, 1 / 0.8], rtol=1e-12)
+    np.testing.assert_allclose(cal.twist_variance, 1e-8)    # floor of a perfect fit
+    assert cal.steps == 4
+
+
+def test_gain_is_the_duration_weighted_least_squares_fit():
+    """Two x readings 0.2 (truth 0.22, 1 s) and 0.3 (truth 0.30, 3 s):
+    g = (1·0.2·0.22 + 3·0.3·0.30) / (1·0.04 + 3·0.09) = 0.314 / 0.31; residual variance
+    Σw(t − g m)² / Σw by hand."""
+    m = [[0.2, 0.0, 0.0], [0.3, 0.0, 0.0]]
+    t = [[0.22, 0.0, 0.0], [0.30, 0.0, 0.0]]
+    samples = _samples(m + m[:1], t + t[:1], duration=[1.0, 3.0, 0.0])
+    cal = fit_calibration(samples, robot='ers7', gait='g')
+    g = 0.314 / 0.31
+    assert cal.scale[0] == pytest.approx(g, rel=1e-12)
+    var = (1.0 * (0.22 - g * 0.2) ** 2 + 3.0 * (0.30 - g * 0.3) ** 2) / 4.0
+    assert cal.twist_variance[0] == pytest.approx(var, rel=1e-9)
+    assert cal.scale[1] == 1.0 and cal.scale[2] == 1.0     # never moved along y, θ
+
+
+def test_heading_from_the_executed_request_is_fitted_against_it():
+    """heading_source 'executed': θ's gain relates the executed turn rate to the truth."""
+    truth = np.array([[0.0, 0.0, 1.25], [0.0, 0.0, -1.25], [0.3, 0.0, 0.0]])
+    measured = truth * [1.0, 1.0, 0.8]
+    executed = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.3, 0.0, 0.0]])
+    cal = fit_calibration(_samples(measured, truth, executed=executed), robot='ers7',
+                          gait='g', heading_source='executed')
+    assert cal.scale[2] == pytest.approx(1.25, rel=1e-12)
+    assert cal.heading_source == 'executed'
+
+
+def test_odometry_that_runs_against_the_truth_is_refused():
+    """A negative gain (the odometry's sign is wrong) is an error with the axis named."""
+    truth = np.array([[0.3, 0, 0], [0.2, 0, 0], [0.25, 0, 0]])
+    with pytest.raises(OdometryError, match='gain of x'):
+        fit_calibration(_samples(-truth, truth), robot='ers7', gait='g')
+    with pytest.raises(OdometryError, match='at least 3'):
+        fit_calibration(_samples(truth[:2], truth[:2]), robot='ers7', gait='g')
+
+
+def test_merge_concatenates():
+    a = _samples([[0.1, 0, 0]], [[0.1, 0, 0]])
+    b = _samples([[0.2, 0, 0], [0.3, 0, 0]], [[0.2, 0, 0], [0.3, 0, 0]])
+    assert merge_samples([a, b])['measured'].shape == (3, 3)
+
+
+def test_file_round_trip_and_bad_files(tmp_path):
+    cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='executed',
+                              scale=(0.95, 1.17, 1.22), twist_variance=(1e-4, 4e-4, 0.01),
+                              steps=240, truth='tape measure')
+    back = load_calibration(save_calibration(cal, tmp_path / 'c.yaml'))
+    assert back == cal
+    (tmp_path / 'bad.yaml').write_text('scale: {x: 1.0, y: -2, theta: 1}\n')
+    with pytest.raises(OdometryError, match='positive'):
+        load_calibration(tmp_path / 'bad.yaml')
+    (tmp_path / 'none.yaml').write_text('robot: ers7\n')
+    with pytest.raises(OdometryError, match='no "scale"'):
+        load_calibration(tmp_path / 'none.yaml')
+    with pytest.raises(OdometryError, match='cannot read'):
+        load_calibration(tmp_path / 'missing.yaml')
+    (tmp_path / 'src.yaml').write_text('scale: [1, 1, 1]\nheading_source: compass\n')
+    with pytest.raises(OdometryError, match='heading_source'):
+        load_calibration(tmp_path / 'src.yaml')
+
+
+def test_config_rejects_bad_gains():
+    for scale in ((1.0, 1.0), (1.0, math.nan, 1.0), (0.0, 1.0, 1.0)):
+        with pytest.raises(OdometryError, match='scale'):
+            OdometryConfig(scale=scale)
+
+
+def test_estimator_applies_the_gains_to_odom_only():
+    """With scale (2, 1, 1) the odom pose of a straight walk doubles; step results stay raw."""
+    twist = (0.3, 0.0, 0.0)
+    stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
+    plain = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    scaled = run(OdometryEstimator(OdometryConfig(scale=(2.0, 1.0, 1.0))), stamps, pl, pr,
+                 cl, cr, phases(stamps, 60, twist))
+    assert plain[-1].odom.pose[0] > 0.3
+    assert scaled[-1].odom.pose[0] == pytest.approx(2 * plain[-1].odom.pose[0], rel=1e-9)
+    np.testing.assert_array_equal(scaled[-1].step.measured_exact, plain[-1].step.measured_exact)
+
+
+def test_executed_heading_replaces_the_feet_turn_rate():
+    """heading_source 'executed': the feet measure a turn the engine did not execute (the
+    synthetic robot turns at 0.5 rad/s, the executed request says 0.2) → odom turns at 0.2."""
+    twist = (0.3, 0.0, 0.5)
+    stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
+    cfg = OdometryConfig(heading_source='executed')
+    ups = run(OdometryEstimator(cfg), stamps, pl, pr, cl, cr,
+              phases(stamps, 60, twist, executed=(0.3, 0.0, 0.2)))
+    assert ups[-1].odom.twist[2] == pytest.approx(0.2, rel=1e-12)
+    assert ups[-1].step.measured_exact[2] == pytest.approx(0.5, rel=1e-3)
+    out = calibrated_twist(cfg, np.array([0.3, 0.0, 0.5]), np.array([0.3, 0.0, math.nan]))
+    assert out[2] == 0.5    # no executed turn rate: the measured one stays
+
+
+def test_turned_counts_more_than_half_a_turn():
+    """6 rad of turning, sampled at 0.016 rad per frame and wrapped to (−π, π]: 6 rad, not
+    6 − 2π (the bug this replaced: a 2 rad/s turn read −0.85 rad/s over a 3 s window)."""
+    yaw = np.arange(0.0, 6.0 + 1e-9, 0.016)
+    wrapped = np.remainder(yaw + math.pi, 2 * math.pi) - math.pi
+    assert turned(wrapped) == pytest.approx(yaw[-1], abs=1e-9)
+    assert turned(-wrapped) == pytest.approx(-yaw[-1], abs=1e-9)
+    assert turned(np.array([1.0])) == 0.0
+
+
+@pytest.mark.slow
+def test_calibration_generalises_to_a_fresh_seed_on_the_simulator():
+    """Gains fitted on seed 1 walks of the ERS-7 start gait reduce the held-out sideways
+    error on seed 0 (uncalibrated: the exact variant reads about 0.83 of the true sideways
+    speed, docs/NOTES-odometry-fitness.md)."""
+    from aibo_gait_ros.bench.odometry import run_one
+    from aibo_gait_ros.core.odometry_calibration import calibrate
+    from aibo_gait_ros.core.paths import config_dir
+    from aibo_gait_ros.core.schema import load_gait
+    gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
+    cal = calibrate('ers7', gait, seeds=(1,))
+    assert cal.steps > 50 and cal.scale[1] > 1.05       # sideways under-read, corrected up
+    r = run_one('ers7', 'ers7_initial', (0.0, 0.3, 0.0), seed=0, cals={'exact_cal': cal})
+    assert r['exact_cal']['distance_error_pct'] < r['exact']['distance_error_pct']
