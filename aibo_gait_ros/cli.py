@@ -20,6 +20,8 @@ from aibo_gait_ros.core.errors import AiboGaitError
 SUBCOMMANDS: dict[str, tuple[str, str, int]] = {
     'learn': ('aibo_gait_ros.cli_learn', 'start the whole node graph and learn a gait (main job)', 8),
     'evaluate': ('aibo_gait_ros.cli_evaluate', 'walk one gait on the simulator without ROS, print JSON', 4),
+    'calibrate-odometry': ('aibo_gait_ros.cli_calibrate',
+                           'fit the odometry gains of one gait on the simulator', 5),
     'report': ('aibo_gait_ros.cli_report', 'regenerate report.md and plots of a results folder', 8),
     'bench': ('aibo_gait_ros.cli_bench', 'run a benchmark (sim, odometry, fitness-validity, ...)', 3),
     'replay': ('aibo_gait_ros.cli_replay', 'replay a rosbag2 recording through the estimators', 9),

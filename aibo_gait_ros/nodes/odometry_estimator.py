@@ -17,6 +17,7 @@ from aibo_gait_ros.core.errors import AiboGaitError, OdometryError
 from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstimator,
                                          StepUpdate)
+from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
 from aibo_gait_ros.nodes._common import reliable_qos, run_node
@@ -53,6 +54,12 @@ class OdometryEstimatorNode(Node):
         odom_source (str, 'exact'): the speeds that move ``odom``: exact, swing or paper.
         invalid_policy (str, 'forward'): an invalid step moves ``odom`` by the executed
             request (``forward``, with 10× the noise) or not at all (``hold``).
+        scale (float[3], [1, 1, 1]): calibration gains on ``odom``'s (x, y, θ) twist.
+        heading_source (str, 'measured'): ``odom``'s turn rate from the hind feet
+            (``measured``) or from the executed request (``executed``).
+        calibration_file (str, ''): a calibration YAML (``aibo-gait calibrate-odometry``, or
+            written by hand); when set, its odom_source, heading_source, gains and step noise
+            replace the four parameters above and the twist covariance.
         odom_rate (float, 0.0): Hz (message time) at which ``odom`` is published; 0: every
             ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
             step's twist; each step's measurement replaces that prediction.
@@ -99,7 +106,16 @@ class OdometryEstimatorNode(Node):
             max_gap_frames=float(p('max_gap_frames', d.max_gap_frames).value),
             radius=radius if radius > 0 else None,
             odom_source=p('odom_source', d.odom_source).value,
-            invalid_policy=p('invalid_policy', d.invalid_policy).value)
+            invalid_policy=p('invalid_policy', d.invalid_policy).value,
+            scale=tuple(float(v) for v in p('scale', list(d.scale)).value),
+            heading_source=p('heading_source', d.heading_source).value)
+        calibration = p('calibration_file', '').value
+        if calibration:
+            cal = load_calibration(calibration)
+            self._config = cal.apply(self._config)
+            self.get_logger().info(
+                f'calibration {calibration}: {cal.gait} on {cal.robot or "?"}, gains '
+                f'{", ".join(f"{v:.3f}" for v in cal.scale)}, heading {cal.heading_source}')
         self._odom_rate = float(p('odom_rate', 0.0).value)
         if self._odom_rate < 0:
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')

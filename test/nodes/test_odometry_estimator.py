@@ -48,10 +48,10 @@ def _messages(trial, i, bad: str | None = None):
     return js, fc, phase_sample_to_msg(trial.phases[i])
 
 
-def _core_steps(trial, skip_positions=()):
+def _core_steps(trial, skip_positions=(), config=None):
     """What the core computes on the same frames (positions of ``skip_positions`` frames lost)."""
     feet = HindFeet(LegKinematics(trial.robot).forward)
-    est = OdometryEstimator()
+    est = OdometryEstimator(config)
     ups = []
     for i in range(len(trial.stamps)):
         t = trial.stamps[i]
@@ -169,3 +169,42 @@ def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, tri
     assert '12 names but 11 positions' in out
     assert 'rh_rotator, rh_abductor, rh_knee missing' in out and 'rr_' in out
     assert proc.alive()
+
+
+def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_path):
+    """``calibration_file``: the node's odom equals the core's with the same calibration
+    (gains 0.9 / 1.2 / 1.1, executed heading, step noise); the step results stay raw."""
+    from aibo_gait_ros.core.odometry_calibration import OdometryCalibration, save_calibration
+    cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='executed',
+                              scale=(0.9, 1.2, 1.1), twist_variance=(1e-4, 2e-4, 3e-3))
+    path = save_calibration(cal, tmp_path / 'cal.yaml')
+    proc = start_node('odometry_estimator', ros_args=['-p', f'calibration_file:={path}'])
+    assert proc.wait_for_output('calibration'), proc.output()
+    h = _Harness(ros)
+    h.wait_connected(proc)
+    expected, est = _core_steps(trial, config=cal.apply())
+    plain, plain_est = _core_steps(trial)
+    h.play(trial, hold_last_joint=True)
+    assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
+    for msg, u in zip(h.steps, plain):
+        _assert_same(msg, u.step)
+    assert ros.spin_until(lambda: h.odom and h.odom[-1].header.stamp.sec * 1e9 +
+                          h.odom[-1].header.stamp.nanosec == round(trial.stamps[-1] * 1e9),
+                          5.0)
+    o = h.odom[-1]
+    np.testing.assert_allclose([o.twist.twist.linear.x, o.twist.twist.linear.y,
+                                o.twist.twist.angular.z], est.state.twist, atol=1e-12)
+    # the calibration made a difference: x gain 0.9, heading from the executed request (0)
+    assert est.state.twist[0] == pytest.approx(0.9 * plain_est.state.twist[0], rel=1e-9)
+    assert est.state.twist[2] == 0.0 and plain_est.state.twist[2] != 0.0
+    tcov = np.array(o.twist.covariance).reshape(6, 6)
+    assert tcov[0, 0] == pytest.approx(1e-4) and tcov[5, 5] == pytest.approx(3e-3)
+
+
+def test_a_bad_calibration_file_exits_with_a_one_line_reason(start_node, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('scale: {x: 1.0, y: 0.0, theta: 1.0}\n')
+    proc = start_node('odometry_estimator', ros_args=['-p', f'calibration_file:={bad}'])
+    proc.proc.wait(30.0)
+    assert proc.proc.returncode not in (0, None)
+    assert 'scale must be three positive numbers' in proc.output(), proc.output()

@@ -1,0 +1,72 @@
+"""aibo-gait calibrate-odometry [--robot R] [--gait FILE] [--seeds 1 2 3] [--out FILE]
+
+Calibrates the odometry estimator's ``odom`` for one gait on the simulator: walks the gait
+forward, sideways and turning (core.odometry_calibration.MOTIONS, 8 s each, sensor noise on)
+on the training seeds, fits per-axis gains and the step noise against the simulator's ground
+truth, checks them on a held-out seed (0 unless it is a training seed), and writes the YAML
+that the odometry_estimator loads with ``-p calibration_file:=FILE``. A real robot's
+calibration is the same file written by hand from tape-measured walks (README).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from aibo_gait_ros.core.errors import AiboGaitError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--robot', default='ers7', choices=['ers7', 'ers210'])
+    p.add_argument('--gait', type=Path, default=None,
+                   help="gait YAML file (default: the robot's starting gait)")
+    p.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3],
+                   help='training seeds of the walks (default 1 2 3)')
+    p.add_argument('--heading-source', default='measured', choices=['measured', 'executed'],
+                   help="odom's turn rate from the feet (measured) or the executed request")
+    p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
+    p.add_argument('--out', type=Path, default=None,
+                   help='calibration file (default: odometry_<gait>.yaml in the cwd)')
+
+
+def run(args: argparse.Namespace) -> int:
+    from aibo_gait_ros.bench.odometry import evaluate_trial
+    from aibo_gait_ros.cli_evaluate import default_gait
+    from aibo_gait_ros.core.odometry_calibration import (MOTIONS, calibration_walks,
+                                                         fit_calibration, merge_samples,
+                                                         save_calibration, step_samples)
+    from aibo_gait_ros.core.schema import load_gait
+    if not args.seconds > 2.0:
+        print('aibo-gait calibrate-odometry: --seconds must be > 2 (1 s is skipped)',
+              file=sys.stderr)
+        return 2
+    try:
+        gait = load_gait(args.gait or default_gait(args.robot))
+        trials = calibration_walks(args.robot, gait, seeds=args.seeds, seconds=args.seconds)
+        samples = merge_samples(step_samples(t) for t in trials)
+        cal = fit_calibration(samples, robot=args.robot, gait=gait.gait_id,
+                              heading_source=args.heading_source,
+                              truth=f'simulator ground truth, {len(MOTIONS)} walks of '
+                                    f'{args.seconds:g} s on seeds '
+                                    f'{" ".join(map(str, args.seeds))}')
+        out = save_calibration(cal, args.out or Path(f'odometry_{gait.gait_id}.yaml'))
+        held = next(s for s in range(0, 1000) if s not in args.seeds)
+        checks = calibration_walks(args.robot, gait, seeds=[held], seconds=args.seconds)
+    except AiboGaitError as exc:
+        print(f'aibo-gait calibrate-odometry: {exc}', file=sys.stderr)
+        return 2
+    std = [math.sqrt(v) for v in cal.twist_variance]
+    print(f'{gait.gait_id} on {args.robot}: {cal.steps} steps; gains x {cal.scale[0]:.3f} '
+          f'y {cal.scale[1]:.3f} theta {cal.scale[2]:.3f} (heading {cal.heading_source}); '
+          f'step noise {std[0]:.3f} m/s, {std[1]:.3f} m/s, {std[2]:.3f} rad/s')
+    print(f'held-out seed {held}, distance error % of path (uncalibrated -> calibrated):')
+    for motion, trial in zip(MOTIONS, checks):
+        r = evaluate_trial(trial, cals={'calibrated': cal})
+        if r.get('steps', 0) == 0:
+            continue
+        print(f'  request {motion[0]:+.2f}x {motion[1]:+.2f}y {motion[2]:+.1f}rad/s: '
+              f'{r["exact"]["distance_error_pct"]:5.1f} -> '
+              f'{r["calibrated"]["distance_error_pct"]:5.1f}')
+    print(f'wrote {out}')
+    return 0
