@@ -23,8 +23,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="gait YAML file (default: the robot's starting gait)")
     p.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3],
                    help='training seeds of the walks (default 1 2 3)')
-    p.add_argument('--heading-source', default='measured', choices=['measured', 'executed'],
-                   help="odom's turn rate from the feet (measured) or the executed request")
+    p.add_argument('--heading-source', default='blend', choices=['measured', 'executed', 'blend'],
+                   help="odom's turn rate: the feet's (measured), the executed request's, or "
+                        "the executed one corrected by the feet's low-passed disagreement "
+                        "(blend, default: the best walking straight and turning, "
+                        "docs/NOTES-odometry-fitness.md)")
     p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
     p.add_argument('--out', type=Path, default=None,
                    help='calibration file (default: odometry_<gait>.yaml in the cwd)')
@@ -58,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     std = [math.sqrt(v) for v in cal.twist_variance]
     print(f'{gait.gait_id} on {args.robot}: {cal.steps} steps; gains x {cal.scale[0]:.3f} '
-          f'y {cal.scale[1]:.3f} theta {cal.scale[2]:.3f} (heading {cal.heading_source}); '
+          f'y {cal.scale[1]:.3f} theta {cal.scale[2]:.3f}, executed theta '
+          f'{cal.executed_turn_gain:.3f} (heading {cal.heading_source}); '
           f'step noise {std[0]:.3f} m/s, {std[1]:.3f} m/s, {std[2]:.3f} rad/s')
     print(f'held-out seed {held}, distance error % of path (uncalibrated -> calibrated):')
     for motion, trial in zip(MOTIONS, checks):

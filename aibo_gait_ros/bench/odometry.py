@@ -13,10 +13,10 @@ executed request) — and compared with the true trunk pose over the same interv
 Calibrated variants (``calibrate=True``, the default): for every (robot, gait) of RUNS a
 calibration (core.odometry_calibration: per-axis gains, weighted least squares against the
 truth) is fitted on walks with seeds ``seed+1 .. seed+3`` — never the evaluated seed — and
-applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_cal_eh``
-(the exact variant's x/y with the executed turn rate, each with its fitted gain: odom's
-``heading_source: executed``) and, so the comparison stays fair, ``forward_cal`` (the executed
-request with gains fitted the same way). The slippery runs use the normal carpet's
+applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_blend``
+(the same gains, odom's ``heading_source: blend``: the executed turn rate plus the feet's
+low-passed disagreement with it) and, so the comparison stays fair, ``forward_cal`` (the
+executed request with gains fitted the same way). The slippery runs use the normal carpet's
 calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
@@ -39,7 +39,7 @@ from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
 VARIANTS = ('exact', 'paper', 'swing', 'forward')
-CALIBRATED = ('exact_cal', 'exact_cal_eh', 'forward_cal')
+CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal')
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)
 RUNS = (
@@ -76,19 +76,22 @@ def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: fl
     fwd = dict(samples, measured=samples['executed'])
     return {
         'exact_cal': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth),
-        'exact_cal_eh': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
-                                        heading_source='executed'),
+        'exact_blend': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
+                                       heading_source='blend'),
         'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth),
     }
 
 
-def _twist_of(variant: str, step: Any, cals: dict[str, OdometryCalibration]) -> np.ndarray:
+def _twist_of(variant: str, step: Any, cals: dict[str, OdometryCalibration],
+              bias: float) -> tuple[np.ndarray, float]:
     if variant in cals:
         cfg = cals[variant].apply(OdometryConfig())
-        m = step.executed if variant == 'forward_cal' else step.measured_exact
-        return calibrated_twist(cfg, m, step.executed)
+        m = step.executed if variant == 'forward_cal' else {
+            'exact': step.measured_exact, 'paper': step.measured,
+            'swing': step.measured_swing}[cfg.odom_source]
+        return calibrated_twist(cfg, m, step.executed, bias)
     return {'exact': step.measured_exact, 'paper': step.measured, 'swing': step.measured_swing,
-            'forward': step.executed}[variant]
+            'forward': step.executed}[variant], bias
 
 
 def evaluate_trial(trial: Trial, skip: float = 1.0,
@@ -114,10 +117,12 @@ def evaluate_trial(trial: Trial, skip: float = 1.0,
         'mean_paw_slip_mps': [float(v) for v in trial.mean_slip[2:]],
     }
     for v in VARIANTS + tuple(cals):
-        pose = np.zeros(3)
+        pose, bias = np.zeros(3), 0.0
         for s in steps:
-            tw = _twist_of(v, s, cals)
-            if not (s.valid and np.all(np.isfinite(tw))):
+            tw, new_bias = _twist_of(v, s, cals, bias)
+            if s.valid and np.all(np.isfinite(tw)):
+                bias = new_bias
+            else:
                 tw = s.executed if np.all(np.isfinite(s.executed)) else np.zeros(3)
             pose, _ = _advance(pose, tw, s.duration)
         err = pose - final
@@ -201,8 +206,8 @@ def summary(result: dict[str, Any]) -> str:
                          + (f'({h:3.0f}%)' if h is not None else '      '))
         lines.append(f'{name:28s} {r["kind"]:9s} ' + ' '.join(f'{c:>17s}' for c in cells)
                      + f'  goal {"met" if r["goal_met"] else "MISSED"}'
-                     + (f' (exact_cal {"met" if r["exact_cal"]["goal_met"] else "MISSED"})'
-                        if 'exact_cal' in r else ''))
+                     + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
+                               for v in ('exact_cal', 'exact_blend') if v in r))
     if result.get('calibration_seeds'):
         lines.append(f'calibrated variants: gains fitted on seeds '
                      f'{result["calibration_seeds"]}, evaluated on seed {result["seed"]}')

@@ -365,7 +365,7 @@ class StepUpdate:
 _SEGMENTATIONS = ('phase', 'contact')
 _SOURCES = ('exact', 'swing', 'paper')
 _INVALID_POLICIES = ('forward', 'hold')
-_HEADING_SOURCES = ('measured', 'executed')
+_HEADING_SOURCES = ('measured', 'executed', 'blend')
 
 
 @dataclass(frozen=True)
@@ -400,11 +400,21 @@ class OdometryConfig:
     #: measured truth (``aibo-gait calibrate-odometry``, core.odometry_calibration); (1, 1, 1):
     #: uncalibrated. The step results (``step_odometry``) are never scaled.
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    #: where ``odom``'s turn rate comes from: 'measured' (the hind feet, as ``odom_source``) or
-    #: 'executed' (the request after the engine's limits, × scale[2]): the feet's turn rate
-    #: rests on two feet 0.12 m apart whose stances do not overlap in a trot, so walking
-    #: straight it is noisy (docs/NOTES-odometry-fitness.md, "Calibration")
+    #: where ``odom``'s turn rate comes from: 'measured' (the hind feet, as ``odom_source``,
+    #: × scale[2]), 'executed' (the request after the engine's limits × executed_turn_gain) or
+    #: 'blend' (the executed turn rate plus the feet's low-passed disagreement with it, see
+    #: heading_blend). The feet's turn rate rests on two feet 0.12 m apart whose stances do not
+    #: overlap in a trot, so walking straight it is noisy (0.15 rad/s per step on the simulated
+    #: ERS-7), while the executed one misses every turn the engine did not plan (docs/NOTES-
+    #: odometry-fitness.md, "Calibration"). Without an executed turn rate (no step_phase) the
+    #: measured one is used.
     heading_source: str = 'measured'
+    #: calibration gain on the executed turn rate ('executed' and 'blend')
+    executed_turn_gain: float = 1.0
+    #: 'blend': per valid step the disagreement d = measured − executed turn rate (both with
+    #: their gains) is low-passed, b ← (1 − k)·b + k·d, and odom turns at executed + b
+    #: (k = 0.2: a time constant of about 5 steps; the per-step noise of b is 1/3 of d's)
+    heading_blend: float = 0.2
     #: s of sim time past a step's end after which it is closed even if a stream lags behind
     max_wait: float = 0.5
     #: contact mode: the hind foot whose touchdowns delimit steps ('left' or 'right')
@@ -438,6 +448,11 @@ class OdometryConfig:
         if len(scale) != 3 or not all(math.isfinite(v) and 0.0 < v < 10.0 for v in scale):
             raise OdometryError(f'scale must be three gains in (0, 10), got {list(self.scale)}')
         object.__setattr__(self, 'scale', scale)
+        if not (math.isfinite(self.executed_turn_gain) and 0.0 < self.executed_turn_gain < 10.0):
+            raise OdometryError(f'executed_turn_gain must be in (0, 10), '
+                                f'got {self.executed_turn_gain}')
+        if not 0.0 < self.heading_blend <= 1.0:
+            raise OdometryError(f'heading_blend must be in (0, 1], got {self.heading_blend}')
         if not self.frame_dt > 0 or not self.max_gap_frames >= 1.0:
             raise OdometryError('frame_dt must be > 0 and max_gap_frames >= 1')
         if self.debounce_frames < 0 or self.max_contact_switches < 2:
@@ -519,14 +534,21 @@ class _Pose:
     cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
 
-def calibrated_twist(cfg: OdometryConfig, measured: np.ndarray, executed: np.ndarray
-                     ) -> np.ndarray:
-    """The ``odom`` twist of a valid step: ``measured`` (x, y, θ) with ``cfg.scale`` applied,
-    its θ taken from ``executed`` when ``cfg.heading_source`` is 'executed' (and finite)."""
-    out = np.asarray(measured, dtype=float).copy()
-    if cfg.heading_source == 'executed' and math.isfinite(float(executed[2])):
-        out[2] = float(executed[2])
-    return out * np.asarray(cfg.scale)
+def calibrated_twist(cfg: OdometryConfig, measured: np.ndarray, executed: np.ndarray,
+                     bias: float = 0.0) -> tuple[np.ndarray, float]:
+    """The ``odom`` twist of a valid step and the new heading bias (``heading_source``
+    'blend'; 0 otherwise): ``measured`` (x, y, θ) × ``cfg.scale``, its θ replaced per
+    ``cfg.heading_source`` when the executed turn rate is finite."""
+    out = np.asarray(measured, dtype=float) * np.asarray(cfg.scale)
+    w_exec = float(executed[2]) * cfg.executed_turn_gain
+    if cfg.heading_source == 'measured' or not math.isfinite(w_exec):
+        return out, bias
+    if cfg.heading_source == 'executed':
+        out[2] = w_exec
+        return out, 0.0
+    bias = (1.0 - cfg.heading_blend) * bias + cfg.heading_blend * (float(out[2]) - w_exec)
+    out[2] = w_exec + bias
+    return out, bias
 
 
 def _advance(pose: np.ndarray, twist: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -594,6 +616,7 @@ class OdometryEstimator:
         self._twist = np.zeros(3)
         self._twist_cov = np.diag(self.config.twist_variance)
         self._distance = 0.0
+        self._heading_bias = 0.0
         self._source = 'hold'
         self._last_stamp = 0.0
         # contact mode
@@ -878,7 +901,9 @@ class OdometryEstimator:
                   'paper': step.measured}[cfg.odom_source]
         factor = 1.0
         if step.valid and np.all(np.isfinite(chosen)):
-            twist, source = calibrated_twist(cfg, chosen, step.executed), cfg.odom_source
+            twist, self._heading_bias = calibrated_twist(cfg, chosen, step.executed,
+                                                         self._heading_bias)
+            source = cfg.odom_source
         elif cfg.invalid_policy == 'forward' and np.all(np.isfinite(step.executed)):
             twist, source, factor = step.executed, 'forward', cfg.invalid_cov_factor
         else:

@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.odometry import OdometryConfig
+from aibo_gait_ros.core.odometry import OdometryConfig, calibrated_twist
 
 #: The walks of :func:`calibrate`, as fractions of the robot's "as fast as possible" forward
 #: speed (x, y) and rad/s (θ): forward, both sideways, both turns, two curves, a diagonal.
@@ -51,6 +51,8 @@ class OdometryCalibration:
     odom_source: str = 'exact'
     heading_source: str = 'measured'
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    #: gain on the executed turn rate (heading_source 'executed' and 'blend')
+    executed_turn_gain: float = 1.0
     #: variance of the calibrated step twist's error, per axis: (m/s)², (m/s)², (rad/s)²
     twist_variance: tuple[float, float, float] = (0.02 ** 2, 0.02 ** 2, 0.1 ** 2)
     steps: int = 0
@@ -63,6 +65,7 @@ class OdometryCalibration:
         base = config or OdometryConfig()
         return dataclasses.replace(base, odom_source=self.odom_source,
                                    heading_source=self.heading_source, scale=self.scale,
+                                   executed_turn_gain=self.executed_turn_gain,
                                    twist_variance=self.twist_variance)
 
 
@@ -98,39 +101,52 @@ def step_samples(trial: Any, *, odom_source: str = 'exact', skip: float = 1.0
 
 
 def merge_samples(samples: Iterable[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """Concatenate the arrays of several :func:`step_samples` results."""
+    """Concatenate the arrays of several :func:`step_samples` results; ``walk`` (n,) numbers
+    the walk each step came from (the blend of heading_source 'blend' restarts per walk)."""
     items = list(samples)
     if not items:
         raise OdometryError('no step samples to merge')
-    return {k: np.concatenate([s[k] for s in items]) for k in items[0]}
+    out = {k: np.concatenate([s[k] for s in items]) for k in items[0] if k != 'walk'}
+    out['walk'] = np.concatenate([np.full(len(s['duration']), k) for k, s in enumerate(items)])
+    return out
+
+
+def _gain(m: np.ndarray, t: np.ndarray, w: np.ndarray, axis: str, min_signal: float) -> float:
+    den = float(np.sum(w * m ** 2))
+    g = float(np.sum(w * m * t) / den) if den > min_signal else 1.0
+    if not (math.isfinite(g) and 0.0 < g < 10.0):
+        raise OdometryError(f'calibration gain of {axis} is {g:.3g}: the measured {axis} '
+                            f'speed does not follow the truth')
+    return g
 
 
 def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
                     odom_source: str = 'exact', heading_source: str = 'measured',
-                    truth: str = '', min_signal: float = 1e-4) -> OdometryCalibration:
-    """Per-axis gains g = Σ w·m·t / Σ w·m² (weights w = step durations) and the residual
-    variance Σ w·(t − g·m)² / Σ w of each axis. θ is fitted against the executed turn rate when
-    ``heading_source`` is 'executed'. An axis the walks hardly moved along (Σ w·m² below
+                    truth: str = '', min_signal: float = 1e-4,
+                    heading_blend: float = OdometryConfig.heading_blend) -> OdometryCalibration:
+    """Per-axis gains g = Σ w·m·t / Σ w·m² (weights w = step durations) of the measured x, y,
+    θ and of the executed θ, and the residual variance Σ w·(t − ω̂)² / Σ w of each axis of the
+    calibrated odom twist, its θ as ``heading_source`` makes it (for 'blend' the filter runs
+    over each walk's steps in order). An axis the walks hardly moved along (Σ w·m² below
     ``min_signal``) keeps gain 1. At least 3 steps are needed."""
-    m = np.array(samples['measured'], dtype=float, copy=True)
-    t, w = samples['truth'], samples['duration']
+    m, t, w = samples['measured'], samples['truth'], samples['duration']
     if len(w) < 3:
         raise OdometryError(f'calibration needs at least 3 valid steps, got {len(w)}')
-    if heading_source == 'executed':
-        m[:, 2] = samples['executed'][:, 2]
-    gains, var = [], []
-    for k in range(3):
-        den = float(np.sum(w * m[:, k] ** 2))
-        g = float(np.sum(w * m[:, k] * t[:, k]) / den) if den > min_signal else 1.0
-        if not (math.isfinite(g) and 0.0 < g < 10.0):
-            raise OdometryError(f'calibration gain of {AXES[k]} is {g:.3g}: the measured '
-                                f'{AXES[k]} speed does not follow the truth')
-        gains.append(g)
-        var.append(float(np.sum(w * (t[:, k] - g * m[:, k]) ** 2) / np.sum(w)))
-    return OdometryCalibration(robot=robot, gait=gait, odom_source=odom_source,
-                               heading_source=heading_source, scale=tuple(gains),
-                               twist_variance=tuple(max(v, 1e-8) for v in var),
-                               steps=int(len(w)), truth=truth)
+    gains = tuple(_gain(m[:, k], t[:, k], w, AXES[k], min_signal) for k in range(3))
+    g_exec = _gain(samples['executed'][:, 2], t[:, 2], w, 'the executed theta', min_signal)
+    cal = OdometryCalibration(robot=robot, gait=gait, odom_source=odom_source,
+                              heading_source=heading_source, scale=gains,
+                              executed_turn_gain=g_exec, steps=int(len(w)), truth=truth)
+    cfg = dataclasses.replace(cal.apply(), heading_blend=heading_blend)
+    walk = samples.get('walk', np.zeros(len(w)))
+    est = np.empty_like(m)
+    bias, last = 0.0, None
+    for i in range(len(w)):
+        if walk[i] != last:
+            bias, last = 0.0, walk[i]
+        est[i], bias = calibrated_twist(cfg, m[i], samples['executed'][i], bias)
+    var = np.sum(w[:, None] * (t - est) ** 2, axis=0) / np.sum(w)
+    return dataclasses.replace(cal, twist_variance=tuple(max(float(v), 1e-8) for v in var))
 
 
 def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: float = 8.0,
@@ -172,14 +188,23 @@ def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
     data = {'robot': cal.robot, 'gait': cal.gait, 'odom_source': cal.odom_source,
             'heading_source': cal.heading_source,
             'scale': {a: float(v) for a, v in zip(AXES, cal.scale)},
+            'executed_turn_gain': float(cal.executed_turn_gain),
             'twist_variance': {a: float(v) for a, v in zip(AXES, cal.twist_variance)},
             'steps': cal.steps, 'truth': cal.truth}
     header = ('# Odometry calibration of one gait (aibo-gait calibrate-odometry).\n'
-              '# scale: gains on the odom twist (1 = uncalibrated); twist_variance: (m/s)^2,\n'
+              '# scale: gains on the odom twist (1 = uncalibrated), executed_turn_gain: on the\n'
+              '# executed turn rate (heading_source executed/blend); twist_variance: (m/s)^2,\n'
               '# (m/s)^2, (rad/s)^2 of a calibrated step. Load with the odometry_estimator\n'
               '# parameter calibration_file.\n')
     path.write_text(header + yaml.safe_dump(data, sort_keys=False))
     return path
+
+
+def _number(v: Any, path: Path) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise OdometryError(f'{path}: executed_turn_gain must be a number, got {v!r}') from None
 
 
 def load_calibration(path: str | Path) -> OdometryCalibration:
@@ -211,6 +236,7 @@ def load_calibration(path: str | Path) -> OdometryCalibration:
         odom_source=str(data.get('odom_source', 'exact')),
         heading_source=str(data.get('heading_source', 'measured')),
         scale=triple('scale', (1.0, 1.0, 1.0)),
+        executed_turn_gain=_number(data.get('executed_turn_gain', 1.0), path),
         twist_variance=triple('twist_variance', OdometryCalibration.twist_variance),
         steps=int(data.get('steps', 0)), truth=str(data.get('truth', '')))
     cal.apply()     # validates source, heading source and gains

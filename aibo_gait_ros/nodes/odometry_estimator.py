@@ -56,10 +56,12 @@ class OdometryEstimatorNode(Node):
             request (``forward``, with 10× the noise) or not at all (``hold``).
         scale (float[3], [1, 1, 1]): calibration gains on ``odom``'s (x, y, θ) twist.
         heading_source (str, 'measured'): ``odom``'s turn rate from the hind feet
-            (``measured``) or from the executed request (``executed``).
+            (``measured``), from the executed request (``executed``), or the executed one
+            corrected by the feet's low-passed disagreement (``blend``; core OdometryConfig).
         calibration_file (str, ''): a calibration YAML (``aibo-gait calibrate-odometry``, or
-            written by hand); when set, its odom_source, heading_source, gains and step noise
-            replace the four parameters above and the twist covariance.
+            written by hand); when set, its odom_source, heading_source, gains (also of the
+            executed turn rate) and step noise replace the parameters above and the twist
+            covariance.
         odom_rate (float, 0.0): Hz (message time) at which ``odom`` is published; 0: every
             ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
             step's twist; each step's measurement replaces that prediction.

@@ -48,15 +48,18 @@ def test_gain_is_the_duration_weighted_least_squares_fit():
     assert cal.scale[1] == 1.0 and cal.scale[2] == 1.0     # never moved along y, θ
 
 
-def test_heading_from_the_executed_request_is_fitted_against_it():
-    """heading_source 'executed': θ's gain relates the executed turn rate to the truth."""
+def test_executed_turn_rate_gets_its_own_gain():
+    """The executed turn rate (1.0 and -1.0 rad/s, truth +-1.25) gets gain 1.25, the feet's
+    (reading 0.8 of the truth) 1/0.8; with heading_source 'executed' the theta residual is 0."""
     truth = np.array([[0.0, 0.0, 1.25], [0.0, 0.0, -1.25], [0.3, 0.0, 0.0]])
     measured = truth * [1.0, 1.0, 0.8]
     executed = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.3, 0.0, 0.0]])
     cal = fit_calibration(_samples(measured, truth, executed=executed), robot='ers7',
                           gait='g', heading_source='executed')
-    assert cal.scale[2] == pytest.approx(1.25, rel=1e-12)
-    assert cal.heading_source == 'executed'
+    assert cal.executed_turn_gain == pytest.approx(1.25, rel=1e-12)
+    assert cal.scale[2] == pytest.approx(1 / 0.8, rel=1e-12)
+    assert cal.twist_variance[2] == pytest.approx(1e-8)
+    assert cal.apply().heading_source == 'executed'
 
 
 def test_odometry_that_runs_against_the_truth_is_refused():
@@ -75,9 +78,10 @@ def test_merge_concatenates():
 
 
 def test_file_round_trip_and_bad_files(tmp_path):
-    cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='executed',
-                              scale=(0.95, 1.17, 1.22), twist_variance=(1e-4, 4e-4, 0.01),
-                              steps=240, truth='tape measure')
+    cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='blend',
+                              scale=(0.95, 1.17, 1.22), executed_turn_gain=1.3,
+                              twist_variance=(1e-4, 4e-4, 0.01), steps=240,
+                              truth='tape measure')
     back = load_calibration(save_calibration(cal, tmp_path / 'c.yaml'))
     assert back == cal
     (tmp_path / 'bad.yaml').write_text('scale: {x: 1.0, y: -2, theta: 1}\n')
@@ -91,12 +95,19 @@ def test_file_round_trip_and_bad_files(tmp_path):
     (tmp_path / 'src.yaml').write_text('scale: [1, 1, 1]\nheading_source: compass\n')
     with pytest.raises(OdometryError, match='heading_source'):
         load_calibration(tmp_path / 'src.yaml')
+    (tmp_path / 'g.yaml').write_text('scale: [1, 1, 1]\nexecuted_turn_gain: fast\n')
+    with pytest.raises(OdometryError, match='executed_turn_gain'):
+        load_calibration(tmp_path / 'g.yaml')
 
 
 def test_config_rejects_bad_gains():
     for scale in ((1.0, 1.0), (1.0, math.nan, 1.0), (0.0, 1.0, 1.0)):
         with pytest.raises(OdometryError, match='scale'):
             OdometryConfig(scale=scale)
+    with pytest.raises(OdometryError, match='heading_blend'):
+        OdometryConfig(heading_blend=0.0)
+    with pytest.raises(OdometryError, match='executed_turn_gain'):
+        OdometryConfig(executed_turn_gain=-1.0)
 
 
 def test_estimator_applies_the_gains_to_odom_only():
@@ -121,8 +132,26 @@ def test_executed_heading_replaces_the_feet_turn_rate():
               phases(stamps, 60, twist, executed=(0.3, 0.0, 0.2)))
     assert ups[-1].odom.twist[2] == pytest.approx(0.2, rel=1e-12)
     assert ups[-1].step.measured_exact[2] == pytest.approx(0.5, rel=1e-3)
-    out = calibrated_twist(cfg, np.array([0.3, 0.0, 0.5]), np.array([0.3, 0.0, math.nan]))
+    out, _ = calibrated_twist(cfg, np.array([0.3, 0.0, 0.5]), np.array([0.3, 0.0, math.nan]))
     assert out[2] == 0.5    # no executed turn rate: the measured one stays
+
+
+def test_blend_follows_the_executed_turn_rate_plus_the_feet_disagreement():
+    """heading_source 'blend', k = 0.2: the feet see 0.5 rad/s, the engine executed 0.2, so
+    after n valid steps odom turns at 0.2 + d (1 - 0.8^n), d the feet's disagreement (the
+    low-pass of OdometryConfig.heading_blend, by hand)."""
+    twist = (0.3, 0.0, 0.5)
+    stamps, pl, pr, cl, cr = trot(twist, n_steps=6)
+    ups = run(OdometryEstimator(OdometryConfig(heading_source='blend')), stamps, pl, pr, cl,
+              cr, phases(stamps, 60, twist, executed=(0.3, 0.0, 0.2)))
+    valid = [u for u in ups if u.step.valid]
+    assert len(valid) >= 4 and len(valid) == len(ups)
+    bias = 0.0
+    for u in valid:
+        bias = 0.8 * bias + 0.2 * (u.step.measured_exact[2] - 0.2)
+        assert u.odom.twist[2] == pytest.approx(0.2 + bias, rel=1e-12)
+    assert valid[-1].odom.twist[2] == pytest.approx(0.2 + 0.3 * (1 - 0.8 ** len(valid)),
+                                                    rel=2e-3)
 
 
 def test_turned_counts_more_than_half_a_turn():
