@@ -10,9 +10,12 @@ executed request) — and compared with the true trunk pose over the same interv
 * ``heading_error_deg_per_m``: |final yaw error| / true path length (deg/m);
 * ``heading_error_pct``: |yaw error| / |true yaw change| × 100 (turning runs).
 
+Every run is walked on three seeds (fresh trials: sensor noise and a perturbed start pose);
+the errors are their mean, with the worst seed and each seed's value in the JSON.
+
 Calibrated variants (``calibrate=True``, the default): for every (robot, gait) of RUNS a
 calibration (core.odometry_calibration: per-axis gains, weighted least squares against the
-truth) is fitted on walks with seeds ``seed+1 .. seed+3`` — never the evaluated seed — and
+truth) is fitted on walks with seeds 101–103 — never an evaluated seed — and
 applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_blend``
 (the same gains, odom's ``heading_source: blend``: the executed turn rate plus the feet's
 low-passed disagreement with it) and, so the comparison stays fair, ``forward_cal`` (the
@@ -67,10 +70,12 @@ def _relative(pose0: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: float = 8.0,
-                 skip: float = 1.0) -> dict[str, OdometryCalibration]:
+                 skip: float = 1.0, pose_jitter: float = 0.0
+                 ) -> dict[str, OdometryCalibration]:
     """The three calibrations of CALIBRATED for one gait, fitted on walks with ``seeds``."""
     gait = load_gait(config_dir() / 'gaits' / f'{gait_stem}.yaml')
-    trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds)
+    trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds,
+                               pose_jitter=pose_jitter)
     samples = merge_samples(step_samples(t, skip=skip) for t in trials)
     truth = f'simulator ground truth, seeds {" ".join(map(str, seeds))}'
     fwd = dict(samples, measured=samples['executed'])
@@ -138,8 +143,8 @@ def evaluate_trial(trial: Trial, skip: float = 1.0,
 
 def run_one(robot: str, gait_stem: str, request: tuple[float, float, float],
             friction: float | None = None, *, seconds: float = 8.0, seed: int = 0,
-            skip: float = 1.0, cals: dict[str, OdometryCalibration] | None = None
-            ) -> dict[str, Any]:
+            skip: float = 1.0, cals: dict[str, OdometryCalibration] | None = None,
+            pose_jitter: float = 0.0) -> dict[str, Any]:
     """One run: simulate and compare (field protocol off, sensor noise on)."""
     from aibo_gait_ros.core.sim.aibo_sim import SimOptions
     from aibo_gait_ros.core.sim.field import FieldOptions
@@ -149,46 +154,71 @@ def run_one(robot: str, gait_stem: str, request: tuple[float, float, float],
     gait = load_gait(config_dir() / 'gaits' / f'{gait_stem}.yaml')
     trial = run_trial(cfg, gait, seconds=seconds, request=request, seed=seed,
                       sim_options=SimOptions(field=FieldOptions(enabled=False)),
-                      fitness_odometry=(), until_reported=0.0)
+                      fitness_odometry=(), until_reported=0.0, pose_jitter=pose_jitter)
     out = evaluate_trial(trial, skip, cals)
     out.update(robot=robot, gait=gait_stem, request=list(request),
                friction=cfg.contact.friction[0], fell=bool(trial.fallen.any()))
     return out
 
 
-def run(seconds: float = 8.0, seed: int = 0, skip: float = 1.0,
-        calibrate: bool = True) -> dict[str, Any]:
-    """All RUNS; the JSON of ``aibo-gait bench odometry``."""
+def _mean_over_seeds(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
+    """One run's result over several seeds: each variant's errors as the mean, with the
+    worst seed (``*_max``) and every seed's value (``per_seed``)."""
+    out = dict(per_seed[0])
+    for v in VARIANTS + CALIBRATED:
+        if v not in out:
+            continue
+        agg: dict[str, Any] = {}
+        for key in ('distance_error_pct', 'heading_error_deg_per_m', 'heading_error_pct'):
+            vals = [r[v][key] for r in per_seed if r[v].get(key) is not None]
+            agg[key] = float(np.mean(vals)) if vals else None
+            agg[f'{key}_max'] = float(np.max(vals)) if vals else None
+            agg[f'{key}_per_seed'] = vals
+        out[v] = agg
+    out['fell'] = any(r.get('fell') for r in per_seed)
+    return out
+
+
+def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
+        skip: float = 1.0, calibrate: bool = True, pose_jitter: float = 0.03
+        ) -> dict[str, Any]:
+    """All RUNS on every seed of ``seeds`` (fresh trials: sensor noise and a start pose
+    perturbed by ±``pose_jitter`` rad per joint); the JSON of ``aibo-gait bench odometry``.
+    Calibrations are fitted on seeds 101–103, none of the evaluated ones."""
     runs: dict[str, Any] = {}
     fitted: dict[tuple[str, str], dict[str, OdometryCalibration]] = {}
-    train = (seed + 1, seed + 2, seed + 3)
+    train = (101, 102, 103)
     for name, robot, gait, req, friction, kind in RUNS:
         if calibrate and (robot, gait) not in fitted:
-            fitted[(robot, gait)] = calibrations(robot, gait, train, seconds, skip)
+            fitted[(robot, gait)] = calibrations(robot, gait, train, seconds, skip,
+                                                 pose_jitter=pose_jitter)
         cals = fitted.get((robot, gait), {})
-        r = run_one(robot, gait, req, friction, seconds=seconds, seed=seed, skip=skip,
-                    cals=cals)
-        r['calibration'] = {k: {'scale': list(c.scale), 'heading_source': c.heading_source,
+        r = _mean_over_seeds([run_one(robot, gait, req, friction, seconds=seconds, seed=sd,
+                                      skip=skip, cals=cals, pose_jitter=pose_jitter)
+                              for sd in seeds])
+        r['calibration'] = {k: {'scale': list(c.scale),
+                                'executed_turn_gain': c.executed_turn_gain,
+                                'heading_source': c.heading_source,
                                 'twist_std': [math.sqrt(v) for v in c.twist_variance],
                                 'steps': c.steps, 'truth': c.truth} for k, c in cals.items()}
         r['kind'] = kind
-        ex = r.get('exact', {})
-        metric = ex.get('heading_error_pct') if kind == 'turning' else ex.get(
-            'distance_error_pct')
+        metric_key = 'heading_error_pct' if kind == 'turning' else 'distance_error_pct'
         r['goal_pct'] = GOALS[kind]
-        r['goal_metric'] = 'heading_error_pct' if kind == 'turning' else 'distance_error_pct'
-        r['goal_met'] = bool(metric is not None and metric <= GOALS[kind])
-        for v in CALIBRATED:
+        r['goal_metric'] = metric_key + ' (mean over seeds)'
+        for v in ('exact',) + CALIBRATED:
             if v in r:
-                m = r[v].get('heading_error_pct') if kind == 'turning' else r[v].get(
-                    'distance_error_pct')
+                m = r[v].get(metric_key)
                 r[v]['goal_met'] = bool(m is not None and m <= GOALS[kind])
+                worst = r[v].get(metric_key + '_max')
+                r[v]['goal_met_every_seed'] = bool(worst is not None and worst <= GOALS[kind])
+        r['goal_met'] = r['exact']['goal_met']
         if friction is not None:
-            fw = r.get('forward', {}).get('distance_error_pct')
-            r['better_than_forward'] = bool(metric is not None and fw is not None and metric < fw)
+            ex, fw = r['exact'].get('distance_error_pct'), r['forward'].get('distance_error_pct')
+            r['better_than_forward'] = bool(ex is not None and fw is not None and ex < fw)
         runs[name] = r
-    return {'benchmark': 'odometry', 'seconds': seconds, 'seed': seed, 'skip': skip,
-            'calibration_seeds': list(train) if calibrate else [], 'runs': runs}
+    return {'benchmark': 'odometry', 'seconds': seconds, 'seeds': list(seeds), 'skip': skip,
+            'pose_jitter': pose_jitter, 'calibration_seeds': list(train) if calibrate else [],
+            'runs': runs}
 
 
 def summary(result: dict[str, Any]) -> str:
@@ -208,7 +238,7 @@ def summary(result: dict[str, Any]) -> str:
                      + f'  goal {"met" if r["goal_met"] else "MISSED"}'
                      + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
                                for v in ('exact_cal', 'exact_blend') if v in r))
-    if result.get('calibration_seeds'):
-        lines.append(f'calibrated variants: gains fitted on seeds '
-                     f'{result["calibration_seeds"]}, evaluated on seed {result["seed"]}')
+    lines.append(f'mean over seeds {result["seeds"]}'
+                 + (f'; calibrated variants fitted on seeds {result["calibration_seeds"]}'
+                    if result.get('calibration_seeds') else ''))
     return '\n'.join(lines)

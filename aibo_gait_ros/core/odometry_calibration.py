@@ -151,9 +151,10 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
 
 def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: float = 8.0,
                       motions: Sequence[tuple[float, float, float]] = MOTIONS,
-                      robot_config: Any = None) -> list[Any]:
-    """Simulated walks (field protocol off, sensor noise on) of ``gait`` in each of
-    ``motions`` for every seed: the trials :func:`calibrate` fits on."""
+                      robot_config: Any = None, pose_jitter: float = 0.03) -> list[Any]:
+    """Simulated walks (field protocol off, sensor noise on, the start pose perturbed by
+    ±``pose_jitter`` rad per joint) of ``gait`` in each of ``motions`` for every seed: the
+    trials :func:`calibrate` fits on."""
     from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial
     from aibo_gait_ros.core.sim import FieldOptions, SimOptions
     top = as_fast_as_possible(robot)[0]
@@ -163,7 +164,8 @@ def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: f
             trials.append(run_trial(robot_config or robot, gait, seconds=seconds,
                                     request=(fx * top, fy * top, th), seed=int(seed),
                                     sim_options=SimOptions(field=FieldOptions(enabled=False)),
-                                    fitness_odometry=(), until_reported=0.0))
+                                    fitness_odometry=(), until_reported=0.0,
+                                    pose_jitter=pose_jitter))
     return trials
 
 
