@@ -26,8 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--heading-source', default='blend', choices=['measured', 'executed', 'blend'],
                    help="odom's turn rate: the feet's (measured), the executed request's, or "
                         "the executed one corrected by the feet's low-passed disagreement "
-                        "(blend, default: the best walking straight and turning, "
-                        "docs/NOTES-odometry-fitness.md)")
+                        "(blend, default: on the simulated ERS-7 it halves the straight-walk "
+                        "error of 'measured' and turns as well; docs/NOTES-odometry-fitness.md)")
     p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
     p.add_argument('--out', type=Path, default=None,
                    help='calibration file (default: odometry_<gait>.yaml in the cwd)')
