@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepOdometry.msg"
   "msg/FitnessReport.msg"
   "msg/EvolutionStatus.msg"
+  "msg/BackSwitchEdge.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

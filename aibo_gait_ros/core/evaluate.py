@@ -162,7 +162,7 @@ def run_trial(robot: str | RobotConfig, gait: GaitSet, *, seconds: float = 5.0,
                 pressed = bool(frame.back_switch)
                 pauses.append((frame.stamp, pressed))
                 for a in assessors.values():
-                    a.pause(pressed)
+                    a.pause(pressed, stamp=frame.stamp)     # at the edge frame, as the node does
             left, right = feet.positions(frame.joint_positions)
             paws = frame.paw_contacts
             updates = est.add_frame(JointFrame(frame.stamp, left, right, bool(paws[2]),

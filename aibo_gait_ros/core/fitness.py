@@ -53,8 +53,15 @@ the attempt with ``valid=False``; the individual is not assessed again under tha
 manager re-queues it with a new attempt id). A window that ends with no countable step is
 reported ``valid=False``, status ``no_valid_steps``.
 
-Pause: ``pause(True)`` drops the running attempt, nothing is reported; ``pause(False)``
-restarts the current individual's assessment from the beginning, transition included.
+Pause: ``pause(True, stamp)`` interrupts the running attempt, nothing is reported;
+``pause(False, stamp)`` restarts the current individual's assessment from the beginning,
+transition included. Both take effect at ``stamp`` — the sim time of the sensor frame at which
+the back switch changed — not when the call arrives: a window whose end lies at or before the
+press stamp was walked before the pickup and is still reported (its last step results and IMU
+samples may arrive after the call; they are awaited as usual); a window that had not ended by
+then is dropped, whether the data up to the press arrive before or after the call. Valid time
+stops at the press stamp. The restart begins at the first step start at or after the release
+stamp. Without a stamp the call's arrival is the edge: the newest ``step_phase`` sample seen.
 """
 from __future__ import annotations
 
@@ -223,6 +230,8 @@ class FitnessAssessor:
         self._current_gait: str | None = None
         self._finished: set[str] = set()
         self._paused = False
+        #: press stamp cutting the running attempt, while step_phase has not reached it yet
+        self._cut: float | None = None
         self._restart_after: float | None = None
         self._phase_frontier = -math.inf
         self._imu_frontier = -math.inf
@@ -264,13 +273,16 @@ class FitnessAssessor:
                 self._fall_latched = False
         elif att is not None:
             gap = sample.stamp - att.last_stamp > cfg.max_gap_frames * cfg.frame_dt + _TOL
-            if att.last_ok and not gap:
-                att.add_valid(att.last_stamp, sample.stamp, cfg.transition,
+            # a pending press stops the valid time at its stamp
+            upto = sample.stamp if self._cut is None else min(sample.stamp, self._cut)
+            if att.last_ok and not gap and upto > att.last_stamp:
+                att.add_valid(att.last_stamp, upto, cfg.transition,
                               cfg.transition + cfg.assess)
             att.last_stamp = sample.stamp
             att.last_ok = not cfg.too_slow(sample.requested)
         if att is not None and sample.step_start and att.window_end is None:
             att.starts.append((int(sample.step_index), sample.stamp))
+        self._apply_cut()
         self._check()
         return self._flush()
 
@@ -300,21 +312,33 @@ class FitnessAssessor:
         return self._flush()
 
     def pause(self, paused: bool, stamp: float | None = None) -> list[FitnessResult]:
-        """Back switch: ``True`` drops the running attempt; ``False`` restarts the individual.
+        """Back switch: ``True`` interrupts the running attempt; ``False`` restarts the individual.
 
-        ``stamp`` (sim time of the node clock) is where the restart may begin; without it the
-        attempt restarts at the first ``step_phase`` sample after the newest one seen so far.
+        ``stamp`` is the sim time of the frame at which the switch changed (the bridge's edge
+        stamp). A press cuts the attempt there: if its window ended at or before ``stamp`` it
+        is still reported (once its steps and IMU samples are in), else it is dropped as soon
+        as ``step_phase`` has reached ``stamp`` — so inputs stamped up to the press count
+        whether they are handled before or after this call, later ones never. A release
+        restarts at the first step start at or after ``stamp``. Without a stamp the edge is
+        the newest ``step_phase`` sample seen (the call's arrival).
         """
         if paused:
-            self._paused = True
-            self._attempt = None
+            if not self._paused:
+                self._paused = True
+                self._cut = self._phase_frontier if stamp is None else float(stamp)
+                self._apply_cut()
         elif self._paused:
             self._paused = False
             self._restart_after = (float(stamp) if stamp is not None
                                    else self._phase_frontier + 1e-6)
             self._tilt_since = None
             self._fall_latched = False
-            self._falls.clear()
+            # falls while carried do not count; one before the press still may, for an attempt
+            # that survived it (its window ended before the press)
+            att = self._attempt
+            keep = None if att is None else (att.window_end if att.window_end is not None
+                                             else self._cut)
+            self._falls = [f for f in self._falls if keep is not None and f <= keep + _TOL]
             self._last_seen = None           # the timeout restarts at the next poll
         return self._flush()
 
@@ -377,6 +401,19 @@ class FitnessAssessor:
             self._fall_latched = True
             self._falls.append(stamp)
 
+    def _apply_cut(self) -> None:
+        """Settle a press on the running attempt once it can be: keep it if its window ended
+        by the press stamp, drop it when step_phase has reached the stamp without that."""
+        cut = self._cut
+        if cut is None:
+            return
+        att = self._attempt
+        if att is not None and att.window_end is not None and att.window_end <= cut + _TOL:
+            self._cut = None              # walked before the pickup: its report stands
+        elif att is None or self._phase_frontier >= cut - _TOL:
+            self._cut = None
+            self._attempt = None          # interrupted: nothing is reported
+
     def _fault(self, att: _Attempt, status: str, stamp: float) -> None:
         nan3 = np.full(3, math.nan)
         self._out.append(FitnessResult(
@@ -392,7 +429,7 @@ class FitnessAssessor:
 
     def _check(self) -> None:
         att = self._attempt
-        if att is None or self._paused:
+        if att is None:       # (while paused, only an attempt whose window ended before the press)
             return
         # falls are attributed once the step clock has reached them (order independence)
         while self._falls and self._falls[0] <= self._phase_frontier + _TOL:

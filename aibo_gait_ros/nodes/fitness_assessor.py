@@ -3,18 +3,21 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import deque
 
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import Imu
 from std_srvs.srv import SetBool
 
 from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
-                                       imu_to_acceleration, msg_to_step_result,
+                                       imu_to_acceleration, msg_to_step_result, stamp_to_float,
                                        step_phase_to_sample)
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
-from aibo_gait_ros.msg import FitnessReport, StepOdometry, StepPhase
+from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
 from aibo_gait_ros.nodes._common import reliable_qos, run_node
 
 
@@ -44,11 +47,16 @@ class FitnessAssessorNode(Node):
         sensor_timeout (float, 2.0): s of STEADY time without step_phase or imu → the running
             individual is reported ``sensor_timeout``.
         poll_period (float, 0.1): s, steady-clock period of the timeout check.
+        edge_wait (float, 0.5): s on the steady clock a ~/pause call waits for its stamped
+            edge on back_switch/edge (published just before the call) while that topic has a
+            publisher; without one the pause takes effect at the newest step_phase seen.
         queue_depth (int, 250): depth of the reliable input subscriptions.
 
     Subscribes:
         step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
         imu (sensor_msgs/Imu: linear_acceleration, m/s²).
+        back_switch/edge (aibo_gait_ros/BackSwitchEdge): the stamp at which a ~/pause call
+            takes effect.
 
     Publishes:
         fitness (aibo_gait_ros/FitnessReport): one per assessed individual (status ok, fallen,
@@ -56,8 +64,13 @@ class FitnessAssessorNode(Node):
 
     Services:
         ~/pause (std_srvs/SetBool): true interrupts the running assessment (nothing is
-            reported); false restarts the current individual's assessment from the next
-            step start, transition included (so a restart is the same in every run).
+            reported); false restarts the current individual's assessment from the first
+            step start at or after the release, transition included. Both take effect at
+            the stamp of the matching back_switch/edge (the frame at which the switch
+            changed), not at the call's arrival: inputs stamped up to a press still count,
+            so a window that ended before the pickup is reported even if its last step
+            results arrive after the call. The call is answered once the pause is applied
+            (the bridge holds sim time until then).
     """
 
     def __init__(self, **kw) -> None:
@@ -81,13 +94,22 @@ class FitnessAssessorNode(Node):
         if not period > 0:
             raise FitnessError(f'poll_period must be > 0 s, got {period}')
         depth = int(p('queue_depth', 250).value)
+        self._edge_wait = float(p('edge_wait', 0.5).value)
         self._assessor = FitnessAssessor(self._config)
         qos = reliable_qos(depth)
         self._pub = self.create_publisher(FitnessReport, 'fitness', reliable_qos(50))
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
         self.create_subscription(StepPhase, 'step_phase', self._on_phase, qos)
         self.create_subscription(Imu, 'imu', self._on_imu, qos)
-        self.create_service(SetBool, '~/pause', self._on_pause)
+        self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
+                                                  self._on_edge, reliable_qos(10))
+        #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
+        self._edges: deque[tuple[bool, float]] = deque(maxlen=16)
+        self._waiting: deque[tuple[bool, Future, float]] = deque()
+        # its own callback group: while a call waits for its edge, the inputs (default group)
+        # are handled; one call at a time (single-threaded: no locks needed)
+        self.create_service(SetBool, '~/pause', self._on_pause,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(period, self._poll, clock=self._steady)
         self._imu_warned = False
@@ -113,18 +135,52 @@ class FitnessAssessorNode(Node):
             return
         self._report(self._assessor.on_imu(stamp, a))
 
-    def _on_pause(self, request: SetBool.Request, response: SetBool.Response
-                  ) -> SetBool.Response:
-        self._report(self._assessor.pause(bool(request.data)))
+    def _on_edge(self, msg: BackSwitchEdge) -> None:
+        edge = (bool(msg.pressed), stamp_to_float(msg.header.stamp))
+        if self._waiting and self._waiting[0][0] == edge[0]:
+            self._waiting.popleft()[1].set_result(edge[1])
+        else:
+            self._edges.append(edge)
+
+    def _claim_edge(self, value: bool) -> float | None:
+        """The stamp of the oldest unclaimed edge to ``value`` (older other edges are stale)."""
+        while self._edges:
+            pressed, stamp = self._edges.popleft()
+            if pressed == value:
+                return stamp
+        return None
+
+    async def _on_pause(self, request: SetBool.Request, response: SetBool.Response
+                        ) -> SetBool.Response:
+        value = bool(request.data)
+        stamp = self._claim_edge(value)
+        if (stamp is None and self._edge_wait > 0
+                and self._edge_sub.get_publisher_count() > 0):
+            # the bridge publishes the edge just before it calls: wait for it (other callbacks
+            # go on meanwhile; the bridge holds sim time until this call is answered)
+            future = Future()
+            self._waiting.append((value, future, self._now() + self._edge_wait))
+            stamp = await future
+        self._report(self._assessor.pause(value, stamp=stamp))
         gait = self._assessor.current_gait or '(none yet)'
+        at = 'at the newest step_phase' if stamp is None else f'at {stamp:.3f} s'
         response.success = True
-        response.message = (f'paused: assessment of {gait} interrupted' if request.data else
-                            f'resumed: assessment of {gait} restarts at the next step_phase')
+        response.message = (f'paused {at}: assessment of {gait} interrupted' if value else
+                            f'resumed {at}: assessment of {gait} restarts at the next step start')
         self.get_logger().info(response.message)
         return response
 
+    def _now(self) -> float:
+        return self._steady.now().nanoseconds * 1e-9
+
     def _poll(self) -> None:
-        self._report(self._assessor.poll(self._steady.now().nanoseconds * 1e-9))
+        now = self._now()
+        while self._waiting and now >= self._waiting[0][2]:
+            value, future, _ = self._waiting.popleft()
+            self.get_logger().warning(f'no back_switch/edge for pause({value}) within '
+                                      f'{self._edge_wait:g} s; it takes effect now')
+            future.set_result(None)
+        self._report(self._assessor.poll(now))
 
     def _report(self, results: list[FitnessResult]) -> None:
         for r in results:

@@ -10,7 +10,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
@@ -21,7 +21,7 @@ from aibo_gait_ros.core.bridge import (EdgeDetector, LockStep, SimBridgeOptions,
 from aibo_gait_ros.core.errors import BackendError
 from aibo_gait_ros.core.joints import JointCommandError, validate_command
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, load_robot
-from aibo_gait_ros.msg import FootContacts
+from aibo_gait_ros.msg import BackSwitchEdge, FootContacts
 from aibo_gait_ros.nodes._common import reliable_qos, run_node
 
 CLOCK_MODES = ('accelerated', 'realtime')
@@ -60,6 +60,8 @@ class SensorBridge(Node):
         foot_contacts (aibo_gait_ros/FootContacts): paw switches lf rf lh rh.
         imu (sensor_msgs/Imu): linear_acceleration, m/s^2 (no orientation, no gyro).
         back_switch (std_msgs/Bool): true while pressed.
+        back_switch/edge (aibo_gait_ros/BackSwitchEdge): once per edge, stamped with the frame
+            at which the switch changed; the pause takes effect at that stamp.
         ground_truth/odom (nav_msgs/Odometry): sim only, frame ``field``.
         clock (rosgraph_msgs/Clock): accelerated mode only: the robot's sim time.
 
@@ -116,6 +118,7 @@ class SensorBridge(Node):
         self.clock_pub = (self.create_publisher(ClockMsg, 'clock', reliable_qos(10))
                           if self.mode == 'accelerated' else None)
         self.create_subscription(JointState, 'joint_commands', self._on_command, reliable_qos(10))
+        self.edge_pub = self.create_publisher(BackSwitchEdge, 'back_switch/edge', reliable_qos(10))
         self.pause_client = self.create_client(SetBool, 'fitness_assessor/pause')
         self.pause_queue: deque[bool] = deque()
         self.pause_future = None
@@ -160,6 +163,7 @@ class SensorBridge(Node):
         if edge is not None:
             self.get_logger().info(f'back switch {"pressed" if edge else "released"} '
                                    f'at {frame.stamp:.3f} s')
+            self.edge_pub.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=edge))
             self.pause_queue.append(edge)
             if self.mode == 'accelerated' and self.pause_wait > 0 and self.block_since is None:
                 self.block_since = self.steady.now().nanoseconds * 1e-9

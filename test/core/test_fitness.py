@@ -216,6 +216,56 @@ def test_pause_with_a_stamp_restarts_there():
     assert len(res) == 1 and res[0].window_start == pytest.approx(16.32)
 
 
+def _press_and_release(press, call_at, release=16.4, end=22.0):
+    """Press at stamp ``press``, the call handled when step_phase has reached ``call_at``, step
+    results held until after the call (queued behind it); release at ``release``."""
+    a = FitnessAssessor()
+    robot = Robot(a)
+    robot.run_until(call_at, measured=_measured, imu=_imu, hold_steps=True)
+    robot.results += a.pause(True, press)
+    robot.release_held()
+    robot.run_until(release, measured=_measured, imu=_imu)
+    robot.results += a.pause(False, release)
+    return robot.run_until(end, measured=_measured, imu=_imu)
+
+
+@pytest.mark.parametrize('call_at', [14.6, 15.0 + DT / 2, 15.3])
+def test_press_right_after_a_complete_window_still_reports_it(call_at):
+    """Window [12, 15]; pressed at its last frame 15.0: its report stands and is the one without
+    a pause, whether the call comes before the data up to 15.0, or after them (with the last
+    step results queued behind it); no restart after the release (the individual is done)."""
+    ref = Robot(FitnessAssessor()).run_until(16.5, measured=_measured, imu=_imu)[0]
+    res = _press_and_release(15.0, call_at)
+    assert len(res) == 1
+    for name in ('stamp', 'fitness', 'error', 'vibration', 'steps_assessed', 'window_end'):
+        assert getattr(res[0], name) == getattr(ref, name), name
+
+
+@pytest.mark.parametrize('call_at', [14.6, 15.0 + DT / 2, 15.3])
+def test_press_one_frame_before_the_window_end_interrupts_it(call_at):
+    """Pressed at 14.992, one frame before the window end: the attempt is dropped whenever the
+    call comes (before, or after step_phase passed 15.0 with its steps queued); it restarts at
+    the first step start at or after the release 16.4 (16.72), window [18.72, 21.72]."""
+    res = _press_and_release(15.0 - DT, call_at)
+    assert len(res) == 1
+    assert res[0].window_start == pytest.approx(18.72) and res[0].window_end == pytest.approx(21.72)
+    other = _press_and_release(15.0 - DT, 14.0)
+    assert [(r.stamp, r.fitness, r.vibration) for r in res] == \
+        [(r.stamp, r.fitness, r.vibration) for r in other]
+
+
+def test_press_without_a_stamp_takes_effect_at_the_newest_step_phase():
+    """No stamp: the edge is the newest step_phase seen. Called at 14.6, the window is dropped;
+    called after 15.0 with the steps still queued, it is reported."""
+    for call_at, reports in ((14.6, 0), (15.0 + DT / 2, 1)):
+        a = FitnessAssessor()
+        robot = Robot(a)
+        robot.run_until(call_at, measured=_measured, imu=_imu, hold_steps=True)
+        a.pause(True)
+        robot.release_held()
+        assert len(robot.run_until(16.2, measured=_measured, imu=_imu)) == reports, call_at
+
+
 def test_too_slow_stretch_lengthens_the_window_by_exactly_its_duration():
     """A 0.4 s request below 0.05 m/s at 13.0 moves the window end from 15.0 to exactly 15.4."""
     def slow(t):

@@ -15,11 +15,12 @@ STEP = 60            # frames a step (0.48 s)
 REQ = np.array([0.3, 0.0, 0.0])
 
 
-def stream(seconds: float, *, gait='g1', t0_frame=0, slow=(None, None), fall_at=None):
+def stream(seconds: float, *, gait='g1', t0_frame=0, slow=(None, None), fall_at=None,
+           result_delay=2):
     """Synthetic lock-step events, in publication order: ('phase'|'imu'|'step', object).
 
-    A step of 60 frames; its result is sent 2 frames after it ends (the estimator's
-    look-ahead). Measured speed differs per step (0.2 + 0.01·(k mod 5) m/s), the IMU shakes
+    A step of 60 frames; its result is sent ``result_delay`` frames after it ends (2: the
+    estimator's look-ahead). Measured speed differs per step (0.2 + 0.01·(k mod 5) m/s), the IMU shakes
     with a known pattern; ``slow`` = (t_from, t_to) asks (0, 0, 0) there (too slow);
     ``fall_at`` turns gravity onto body +y from that time (the robot on its side).
     """
@@ -39,7 +40,7 @@ def stream(seconds: float, *, gait='g1', t0_frame=0, slow=(None, None), fall_at=
         if within == 0 and i > 0:
             start = round((i - STEP) * DT, 9)
             m = np.array([0.2 + 0.01 * ((k - 1) % 5), 0.01, 0.02])
-            pending.append((i + 2, StepResult(gait, k - 1, start, t, t - start, True, '', m * 1.1,
+            pending.append((i + result_delay, StepResult(gait, k - 1, start, t, t - start, True, '', m * 1.1,
                                               m, m * 1.05, REQ.copy(), REQ * 0.9,
                                               np.array([0.5, 0.5]))))
         while pending and pending[0][0] <= i:
@@ -60,7 +61,7 @@ def core(events_and_pauses, config: FitnessConfig | None = None):
         elif kind == 'step':
             out += a.on_step(obj)
         elif kind == 'pause':
-            out += a.pause(obj)
+            out += a.pause(*obj) if isinstance(obj, tuple) else a.pause(obj)
     return out
 
 
@@ -70,13 +71,15 @@ class Driver:
         from sensor_msgs.msg import Imu
         from std_srvs.srv import SetBool
 
-        from aibo_gait_ros.msg import FitnessReport, StepOdometry, StepPhase
+        from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
         self.ros = ros
         n = ros.node('fitness_test_driver')
         deep = QoSProfile(depth=2000)
         self.pub = {'phase': n.create_publisher(StepPhase, 'step_phase', deep),
                     'imu': n.create_publisher(Imu, 'imu', deep),
-                    'step': n.create_publisher(StepOdometry, 'step_odometry', deep)}
+                    'step': n.create_publisher(StepOdometry, 'step_odometry', deep),
+                    'edge': n.create_publisher(BackSwitchEdge, 'back_switch/edge', deep)}
+        self.calls: list = []
         self.reports: list = []
         self.arrival: list[float] = []
         self.sub = n.create_subscription(FitnessReport, 'fitness', self._got, 50)
@@ -98,16 +101,28 @@ class Driver:
 
         from aibo_gait_ros.conversions import (float_to_stamp, phase_sample_to_msg,
                                                step_result_to_msg)
+        from aibo_gait_ros.msg import BackSwitchEdge
+        from std_srvs.srv import SetBool
         frames = 0
         for kind, obj in events:
             if kind == 'pause':
                 self.pause(obj)
+                continue
+            if kind == 'call':       # as the bridge does: asynchronous, answered later
+                self.calls.append(self.pause_client.call_async(SetBool.Request(data=obj)))
+                continue
+            if kind == 'answer':     # the bridge holds sim time until the call is answered
+                assert self.ros.spin_until(lambda: all(f.done() for f in self.calls), 10.0)
+                assert all(f.result().success for f in self.calls)
                 continue
             if kind == 'phase':
                 msg = phase_sample_to_msg(obj)
                 frames += 1
             elif kind == 'step':
                 msg = step_result_to_msg(obj)
+            elif kind == 'edge':     # (pressed, stamp) on back_switch/edge
+                msg = BackSwitchEdge(pressed=obj[0])
+                msg.header.stamp = float_to_stamp(obj[1])
             else:
                 msg = Imu()
                 msg.header.stamp = float_to_stamp(obj[0])
@@ -218,3 +233,85 @@ def test_too_slow_stretch_lengthens_the_window_by_exactly_its_duration(ros, star
     assert d.reports[0].header.stamp.sec + d.reports[0].header.stamp.nanosec * 1e-9 == \
         pytest.approx(5.0 + 0.52, abs=1e-6)
     assert d.reports[0].assessed_seconds == pytest.approx(3.0, abs=1e-6)
+
+
+# The field protocol's pickup across a window end (issues 6 and 8, the pause race). The bridge
+# publishes the stamped edge, then calls ~/pause and holds sim time until it is answered; the
+# step_phase / imu / step_odometry data stamped up to the edge may reach the assessor before or
+# after the call. A press at or after a window's end keeps its report; one a frame earlier drops
+# it (the attempt restarts after the release). Step results come 2 frames after their step (the
+# window complete before the press data are all in: before the fix, data_first reported and
+# call_first dropped it) or 40 (the window's last result always arrives after the answer).
+PRESS_ORDERS = ('data_first', 'call_first', 'call_before_edge', 'late_realtime')
+
+
+def _pickup(press_frame: int, order: str, release_frame=750, end_frame=1560, result_delay=40):
+    """Events of a pickup at ``press_frame`` sent in ``order``, and the core's view of them.
+
+    data_first: all data stamped up to the press, then edge, call, answer; call_first: edge
+    and call 35 frames before the press, the rest of the data up to it, answer;
+    call_before_edge: the call first, data, then the edge (the call waits for it);
+    late_realtime: no hold (a real robot): 10 frames past the press are sent before the call.
+    """
+    ev = stream(end_frame * DT, result_delay=result_delay)
+    press, release = press_frame * DT, release_frame * DT
+
+    def cut(t):        # index of the first event whose stamp (phase/imu) or step end is > t
+        for i, (kind, obj) in enumerate(ev):
+            stamp = obj[0] if kind == 'imu' else obj.stamp if kind == 'phase' else obj.end
+            if stamp > t + 1e-9:
+                return i
+        return len(ev)
+
+    p, p35, p10, r = cut(press), cut(press - 35 * DT), cut(press + 10 * DT), cut(release)
+    edge, call = ('edge', (True, press)), ('call', True)
+    if order == 'data_first':
+        head = ev[:p] + [edge, call, ('answer', None)] + ev[p:r]
+    elif order == 'call_first':
+        head = ev[:p35] + [edge, call] + ev[p35:p] + [('answer', None)] + ev[p:r]
+    elif order == 'call_before_edge':
+        head = ev[:p35] + [call] + ev[p35:p] + [edge, ('answer', None)] + ev[p:r]
+    else:
+        head = ev[:p10] + [edge, call, ('answer', None)] + ev[p10:r]
+    node_ev = head + [('edge', (False, release)), ('call', False), ('answer', None)] + ev[r:]
+    core_ev = ev[:p] + [('pause', (True, press))] + ev[p:r] + [('pause', (False, release))] + ev[r:]
+    return node_ev, core(core_ev)
+
+
+@pytest.mark.parametrize('result_delay', [2, 40])
+@pytest.mark.parametrize('order', PRESS_ORDERS)
+def test_press_at_the_window_end_keeps_the_report_in_any_arrival_order(ros, start_node, order,
+                                                                        result_delay):
+    """Window [2, 5] s; pressed at its last frame (5.0 s), released at 6.0 s: the window was
+    walked before the pickup, so its report stands — the same as without any pause, however
+    the call and the data up to the press interleave — and nothing restarts after the release."""
+    proc = start_node('fitness_assessor')
+    d = Driver(ros)
+    d.connect(proc)
+    ev, want = _pickup(625, order, result_delay=result_delay)
+    plain = core(stream(1560 * DT, result_delay=result_delay))
+    assert len(want) == 1 and want[0].stamp == pytest.approx(5.0) and want[0].status == 'ok'
+    assert (want[0].fitness, want[0].vibration) == (plain[0].fitness, plain[0].vibration)
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
+    ros.spin_for(0.5)
+    assert len(d.reports) == 1, proc.output()
+    _same(d.reports[0], want[0])
+
+
+@pytest.mark.parametrize('order', PRESS_ORDERS)
+def test_press_a_frame_before_the_window_end_restarts_in_any_arrival_order(
+        ros, start_node, order):
+    """Pressed at 4.992 s, one frame before the window end: the attempt is dropped in every
+    arrival order; it restarts at the first step start at or after the release 6.0 s (6.24 s),
+    so the one report is the window [8.24, 11.24] s."""
+    proc = start_node('fitness_assessor')
+    d = Driver(ros)
+    d.connect(proc)
+    ev, want = _pickup(624, order)
+    assert len(want) == 1 and want[0].window_start == pytest.approx(6.24 + 2.0)
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports, 15.0), proc.output()
+    ros.spin_for(0.5)
+    assert len(d.reports) == 1, proc.output()
+    _same(d.reports[0], want[0])
