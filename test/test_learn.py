@@ -15,10 +15,12 @@ import harness
 
 AIBO_GAIT = Path(sys.prefix) / 'bin' / 'aibo-gait'
 SMALL = ['--evaluations', '4', '--population', '4', '--seed', '5']
-# The determinism checks run on an endless carpet: a back-switch pause that arrives at the
-# assessor while the last step results of a finished window are still queued can drop that
-# report (or not) depending on arrival order — a known race, noted in docs/NOTES-learn.md.
-DETERMINISTIC = [*SMALL, '--no-field']
+# The determinism checks run with the field protocol: the robot starts at the far end of the
+# field and is picked up at the other end during the third individual (seed 5: pressed at
+# 23.94 s, released at 26.84 s of sim time), so its assessment is interrupted and restarted.
+# Pause and release take effect at the stamp of the back-switch edge, not when the service
+# call arrives (docs/NOTES-learn.md, "Known race").
+DETERMINISTIC = SMALL
 
 
 def learn(out: Path, *extra: str, domain_id: int, timeout: float = 300.0,
@@ -40,6 +42,16 @@ def told(rows):
     return [r for r in rows if r['outcome'] in ('told', 'floor')]
 
 
+def crossed_field_end(out: Path) -> None:
+    """The run's field protocol fired: a press and a release, each applied by the assessor at
+    its edge stamp, and an assessment was interrupted by it and restarted."""
+    bridge = (out / 'logs' / 'sensor_bridge.log').read_text()
+    assessor = (out / 'logs' / 'fitness_assessor.log').read_text()
+    assert 'back switch pressed' in bridge and 'back switch released' in bridge
+    assert 'paused at ' in assessor and 'resumed at ' in assessor, assessor[-2000:]
+    assert 'takes effect now' not in assessor         # never fell back to the arrival time
+
+
 def without_time(rows):
     """history.csv rows without the wall-clock column (the only one that may differ)."""
     return [{k: v for k, v in r.items() if k != 'time'} for r in rows]
@@ -47,8 +59,8 @@ def without_time(rows):
 
 @pytest.fixture(scope='module')
 def reference(tmp_path_factory):
-    """One short run (4 evaluations, seed 5, no field ends) with its final re-evaluation and
-    report."""
+    """One short run (4 evaluations, seed 5, across a field end) with its final re-evaluation
+    and report."""
     lease = harness.lease_domain()
     try:
         out = tmp_path_factory.mktemp('learn') / 'ref'
@@ -65,6 +77,7 @@ def test_short_run_writes_results_folder(reference):
     out, stdout = reference
     rows = told(history(out))
     assert len(rows) == 4
+    crossed_field_end(out)
     assert {r['gait_id'] for r in rows} == {f'learn-s5/g0/i{i}/a0' for i in range(4)}
     for name in ('best_gait.yaml', 'checkpoint.json', 'learn.json', 'summary.json', 'report.md',
                  'fitness.png', 'trajectories.png', 'odometry.png', 'ground_truth.csv'):
@@ -87,6 +100,7 @@ def test_ground_truth_off_gives_same_fitness(reference, tmp_path, domain_id):
     a, b = told(history(ref_out)), told(history(out))
     assert [x['fitness'] for x in a] == [x['fitness'] for x in b]
     assert without_time(history(ref_out)) == without_time(history(out))
+    crossed_field_end(out)
     gt = (out / 'ground_truth.csv').read_text().splitlines()
     assert len(gt) == 1                                # header only: nothing was published
 
@@ -104,6 +118,7 @@ def test_same_seed_same_history_with_other_core_busy(reference, tmp_path, domain
         load.kill()
         load.wait()
     assert without_time(history(ref_out)) == without_time(history(out))
+    crossed_field_end(out)
 
 
 def _wait_rows(out: Path, n: int, proc, timeout: float) -> None:

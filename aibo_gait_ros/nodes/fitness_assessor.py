@@ -113,6 +113,7 @@ class FitnessAssessorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(period, self._poll, clock=self._steady)
         self._imu_warned = False
+        self._last_phase = 0.0
         self.get_logger().info(
             f'assessing {self._config.transition:g} s + {self._config.assess:g} s windows, '
             f'odometry {self._config.odometry}, sensor timeout {self._config.sensor_timeout:g} s')
@@ -120,7 +121,14 @@ class FitnessAssessorNode(Node):
     # -- callbacks -----------------------------------------------------------------------------
 
     def _on_phase(self, msg: StepPhase) -> None:
-        self._report(self._assessor.on_phase(step_phase_to_sample(msg)))
+        sample = step_phase_to_sample(msg)
+        gap = sample.stamp - self._last_phase
+        if self._last_phase > 0 and gap > self._config.max_gap_frames * self._config.frame_dt:
+            # invalid time for the window: lost messages (a full queue) or unanswered frames
+            self.get_logger().warning(f'step_phase gap of {gap:.3f} s before {sample.stamp:.3f} s',
+                                      throttle_duration_sec=1.0)
+        self._last_phase = max(self._last_phase, sample.stamp)
+        self._report(self._assessor.on_phase(sample))
 
     def _on_step(self, msg: StepOdometry) -> None:
         self._report(self._assessor.on_step(msg_to_step_result(msg)))
@@ -165,8 +173,10 @@ class FitnessAssessorNode(Node):
         gait = self._assessor.current_gait or '(none yet)'
         at = 'at the newest step_phase' if stamp is None else f'at {stamp:.3f} s'
         response.success = True
-        response.message = (f'paused {at}: assessment of {gait} interrupted' if value else
-                            f'resumed {at}: assessment of {gait} restarts at the next step start')
+        response.message = (
+            f'paused {at}: assessment of {gait} interrupted (a window ended by then still '
+            'reports)' if value else
+            f'resumed {at}: assessment of {gait} restarts at the next step start')
         self.get_logger().info(response.message)
         return response
 
@@ -187,7 +197,8 @@ class FitnessAssessorNode(Node):
             self._pub.publish(fitness_result_to_msg(r))
             self.get_logger().info(
                 f'{r.gait_id}: {r.status} fitness {r.fitness:.4g} error {r.error:.4g} m/s '
-                f'vibration {r.vibration:.4g} m/s² over {r.steps_assessed} steps')
+                f'vibration {r.vibration:.4g} m/s² over {r.steps_assessed} steps, '
+                f'window {r.window_start:.3f}–{r.window_end:.3f} s')
 
 
 def main(args=None) -> int:
