@@ -124,6 +124,8 @@ class FitnessResult:
     requested_mean: np.ndarray  # (3,) mean requested (as asked) speeds of those steps
     window_start: float         # sim time the assessed part began (NaN if not reached)
     window_end: float           # sim time it ended (NaN if not reached)
+    #: steps of the window whose result had not arrived when result_wait ran out (skipped)
+    steps_missing: int = 0
 
 
 _ODOMETRY = {'swing': 'measured_swing', 'paper': 'measured', 'exact': 'measured_exact'}
@@ -364,6 +366,11 @@ class FitnessAssessor:
         return self._paused
 
     @property
+    def assessing(self) -> bool:
+        """Whether an attempt is running (or, paused, one whose window ended before the press)."""
+        return self._attempt is not None
+
+    @property
     def current_gait(self) -> str | None:
         """The gait id on ``step_phase`` most recently."""
         return self._current_gait
@@ -472,6 +479,7 @@ class FitnessAssessor:
             errors.append(motion_error(m, r, cfg.alpha))
             measured.append(m)
             requested.append(r)
+        missing = sum((att.gait_id, k) not in self._steps for k in expected)
         t = np.array(self._imu_t)
         a = np.array(self._imu_a).reshape(-1, 3)
         mask = np.zeros(len(t), dtype=bool)
@@ -484,17 +492,18 @@ class FitnessAssessor:
         if not errors:
             nan3 = np.full(3, math.nan)
             self._out.append(FitnessResult(end, att.gait_id, 0.0, math.nan, vib, 0, assessed,
-                                           False, NO_VALID_STEPS, nan3, nan3, start, end))
+                                           False, NO_VALID_STEPS, nan3, nan3, start, end,
+                                           missing))
         elif not math.isfinite(vib):
             nan3 = np.full(3, math.nan)
             self._out.append(FitnessResult(end, att.gait_id, 0.0, float(np.mean(errors)), vib,
                                            len(errors), assessed, False, SENSOR_TIMEOUT,
                                            np.mean(measured, axis=0), np.mean(requested, axis=0),
-                                           start, end))
+                                           start, end, missing))
         else:
             w = float(np.mean(errors))
             self._out.append(FitnessResult(
                 end, att.gait_id, fitness(w, vib, cfg.phi, cfg.beta, cfg.gamma), w, vib,
                 len(errors), assessed, True, OK, np.mean(measured, axis=0),
-                np.mean(requested, axis=0), start, end))
+                np.mean(requested, axis=0), start, end, missing))
         self._finish(att)

@@ -123,7 +123,8 @@ class FitnessAssessorNode(Node):
     def _on_phase(self, msg: StepPhase) -> None:
         sample = step_phase_to_sample(msg)
         gap = sample.stamp - self._last_phase
-        if self._last_phase > 0 and gap > self._config.max_gap_frames * self._config.frame_dt:
+        if (self._assessor.assessing and gap < 1.0     # (a longer jump: the robot restarted)
+                and gap > self._config.max_gap_frames * self._config.frame_dt):
             # invalid time for the window: lost messages (a full queue) or unanswered frames
             self.get_logger().warning(f'step_phase gap of {gap:.3f} s before {sample.stamp:.3f} s',
                                       throttle_duration_sec=1.0)
@@ -198,7 +199,9 @@ class FitnessAssessorNode(Node):
             self.get_logger().info(
                 f'{r.gait_id}: {r.status} fitness {r.fitness:.4g} error {r.error:.4g} m/s '
                 f'vibration {r.vibration:.4g} m/s² over {r.steps_assessed} steps, '
-                f'window {r.window_start:.3f}–{r.window_end:.3f} s')
+                f'window {r.window_start:.3f}–{r.window_end:.3f} s'
+                + (f' ({r.steps_missing} step results still missing after result_wait)'
+                   if r.steps_missing else ''))
 
 
 def main(args=None) -> int:
