@@ -154,7 +154,10 @@ class FitnessConfig:
     #: count steps invalid only for lack of contact with the paper's numbers (a gait whose hind
     #: feet do not touch measured nothing, as eq. 1 says) instead of skipping them
     count_contact_invalid: bool = True
-    result_wait: float = 1.0      # s of step clock past the window end to wait for late inputs
+    #: s of step clock past the window end to wait for late inputs; costs nothing when the
+    #: inputs are complete (the report goes out then), so generous: with 1.0 a loaded machine
+    #: (load 12-16) reported windows with 1-4 step results missing (docs/NOTES-learn.md)
+    result_wait: float = 3.0
     fall_tilt: float = math.radians(60.0)   # rad from body +z
     fall_time: float = 1.0        # s of IMU time the tilt must last
     fall_filter: float = 0.1      # s, low-pass time constant of the fall detector

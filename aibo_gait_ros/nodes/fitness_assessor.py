@@ -41,7 +41,7 @@ class FitnessAssessorNode(Node):
             below both is too slow to judge a gait: that time does not count.
         count_contact_invalid (bool, true): steps invalid only for lack of contact count with
             the paper's numbers (nothing measured) instead of being skipped.
-        result_wait (float, 1.0): s of step clock past the window's end to wait for late steps.
+        result_wait (float, 3.0): s of step clock past the window's end to wait for late steps.
         fall_tilt_deg (float, 60.0), fall_time (float, 1.0): a fall is the filtered
             accelerometer this far from body +z for this long (IMU time).
         sensor_timeout (float, 2.0): s of STEADY time without step_phase or imu → the running
@@ -50,7 +50,8 @@ class FitnessAssessorNode(Node):
         edge_wait (float, 0.5): s on the steady clock a ~/pause call waits for its stamped
             edge on back_switch/edge (published just before the call) while that topic has a
             publisher; without one the pause takes effect at the newest step_phase seen.
-        queue_depth (int, 250): depth of the reliable input subscriptions.
+        queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
+            under heavy load 250 lost step_phase samples).
 
     Subscribes:
         step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
@@ -93,7 +94,7 @@ class FitnessAssessorNode(Node):
         period = float(p('poll_period', 0.1).value)
         if not period > 0:
             raise FitnessError(f'poll_period must be > 0 s, got {period}')
-        depth = int(p('queue_depth', 250).value)
+        depth = int(p('queue_depth', 1000).value)
         self._edge_wait = float(p('edge_wait', 0.5).value)
         self._assessor = FitnessAssessor(self._config)
         qos = reliable_qos(depth)

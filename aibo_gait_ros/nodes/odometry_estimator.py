@@ -66,7 +66,7 @@ class OdometryEstimatorNode(Node):
             ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
             step's twist; each step's measurement replaces that prediction.
         frame_id (str, 'odom'), child_frame_id (str, 'base_link'): REP-105 frames of ``odom``.
-        queue_depth (int, 250): depth of the reliable input subscriptions (2 s of 8 ms frames).
+        queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of 8 ms frames).
 
     Subscribes:
         joint_states (sensor_msgs/JointState): measured angles, rad, names ``<leg>_<joint>``.
@@ -123,7 +123,7 @@ class OdometryEstimatorNode(Node):
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')
         self._frame_id = p('frame_id', 'odom').value
         self._child_frame_id = p('child_frame_id', 'base_link').value
-        depth = int(p('queue_depth', 250).value)
+        depth = int(p('queue_depth', 1000).value)
         self._legs = legs
         self._feet = HindFeet(LegKinematics(robot).forward, legs)
         self._estimator = OdometryEstimator(self._config)

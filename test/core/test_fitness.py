@@ -165,10 +165,10 @@ def test_window_assesses_only_complete_steps_after_the_transition():
 
 def test_window_result_is_independent_of_arrival_order():
     """Step results all at the end and IMU 40 frames late give the same report as in order."""
-    ref = Robot(FitnessAssessor()).run_until(16.5, measured=_measured, imu=_imu)[0]
+    ref = Robot(FitnessAssessor()).run_until(18.5, measured=_measured, imu=_imu)[0]
     robot = Robot(FitnessAssessor())
-    # before the window end + result_wait (16.0) the assessor must wait for the steps
-    robot.run_until(15.9, measured=_measured, imu=_imu, hold_steps=True, imu_lag=40)
+    # before the window end + result_wait (15.0 + 3.0) the assessor must wait for the steps
+    robot.run_until(17.9, measured=_measured, imu=_imu, hold_steps=True, imu_lag=40)
     assert robot.results == []                      # waiting for the steps of the window
     res = robot.release_held()
     assert len(res) == 1
@@ -179,7 +179,8 @@ def test_window_result_is_independent_of_arrival_order():
 def test_missing_step_results_do_not_block_the_window_forever():
     """If the odometry never reports, the window closes result_wait after its end: no_valid_steps."""
     robot = Robot(FitnessAssessor())
-    res = robot.run_until(16.5, hold_steps=True)
+    assert robot.run_until(17.9, hold_steps=True) == []     # window end 15.0 + result_wait 3.0
+    res = robot.run_until(18.5, hold_steps=True)
     assert len(res) == 1 and res[0].status == NO_VALID_STEPS and not res[0].valid
     assert res[0].stamp == pytest.approx(15.0)
 
