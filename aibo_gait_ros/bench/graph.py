@@ -1,0 +1,193 @@
+"""Benchmark of the whole accelerated learn graph: its real-time factor against the sim core's.
+
+Runs ``aibo-gait learn`` (the real node processes over a real DDS on loopback) for a few
+evaluations without the final re-evaluation, and times the learning part: from the first to
+the last fitness report (history.csv's wall-clock ``time``) against the sim time between the
+take-overs of the same gaits (ground_truth.csv's ``start``). While it runs, the CPU time of
+every node process and of the learn CLI (its monitor listener) is sampled from /proc, so the
+result also says where the CPU goes. The baseline, measured in the same invocation, is the
+simulator core alone (``bench sim``): ``graph_to_sim_ratio`` is the graph's real-time factor
+over the core's (1.0 = the ROS graph costs nothing beyond the simulation).
+"""
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from aibo_gait_ros.graph import ROBOT_NODES
+
+NODE_NAMES = (*ROBOT_NODES, 'evolution_manager')
+_TICK = os.sysconf('SC_CLK_TCK')
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    """utime + stime of one process, s (None if it is gone)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            fields = f.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f'/proc/{pid}/task/{pid}/children') as f:
+            return [int(p) for p in f.read().split()]
+    except OSError:
+        return []
+
+
+def _label(pid: int) -> str | None:
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as f:
+            argv = f.read().split(b'\0')
+    except OSError:
+        return None
+    for arg in argv:
+        name = Path(arg.decode(errors='replace')).name
+        if name in NODE_NAMES:
+            return name
+    return None
+
+
+class _CpuSampler(threading.Thread):
+    """Every ``period`` s: (wall time, {process label: CPU s}) of the learn process tree."""
+
+    def __init__(self, root: int, period: float = 0.5) -> None:
+        super().__init__(daemon=True)
+        self.root, self.period = root, period
+        self.samples: list[tuple[float, dict[str, float]]] = []
+        self._stop = threading.Event()
+
+    def sample(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        own = _cpu_seconds(self.root)
+        if own is not None:
+            out['learn_cli_and_monitor'] = own
+        for pid in _children(self.root):
+            label = _label(pid)
+            cpu = _cpu_seconds(pid)
+            if label is not None and cpu is not None:
+                out[label] = out.get(label, 0.0) + cpu
+        return out
+
+    def run(self) -> None:
+        while not self._stop.wait(self.period):
+            self.samples.append((time.time(), self.sample()))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.join(2.0)
+
+    def at(self, wall: float) -> dict[str, float]:
+        """The sample nearest to ``wall``."""
+        if not self.samples:
+            return {}
+        return min(self.samples, key=lambda s: abs(s[0] - wall))[1]
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with open(path, newline='') as f:
+        return list(csv.DictReader(f))
+
+
+def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
+              extra_args: tuple[str, ...] = ()) -> dict[str, Any]:
+    """One accelerated learn run; the learning part's timing and CPU per process."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 40))
+    with tempfile.TemporaryDirectory(prefix='aibo_bench_graph_') as tmp:
+        out = Path(tmp) / 'run'
+        cmd = [sys.executable, '-m', 'aibo_gait_ros.cli', 'learn', '--evaluations',
+               str(evaluations), '--seed', str(seed), '--no-final', '--out', str(out),
+               *(() if field else ('--no-field',)), *extra_args]
+        t0 = time.time()
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+        sampler = _CpuSampler(proc.pid)
+        sampler.start()
+        log, _ = proc.communicate()
+        sampler.stop()
+        total_wall = time.time() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f'aibo-gait learn exited {proc.returncode}:\n{log[-2000:]}')
+        rows = [r for r in _read_csv(out / 'history.csv') if r.get('outcome') == 'told']
+        truth = {r['gait_id']: r for r in _read_csv(out / 'ground_truth.csv')}
+    rows = [r for r in rows if r['gait_id'] in truth]
+    if len(rows) < 3:
+        raise RuntimeError(f'only {len(rows)} evaluations with ground truth: too short to time')
+    # The first evaluation includes the graph's start; time from its report on.
+    first, last = rows[0], rows[-1]
+    wall = float(last['time']) - float(first['time'])
+    sim = float(truth[last['gait_id']]['start']) - float(truth[first['gait_id']]['start'])
+    cpu0, cpu1 = sampler.at(float(first['time'])), sampler.at(float(last['time']))
+    cpu = {k: (cpu1[k] - cpu0.get(k, 0.0)) / wall for k in sorted(cpu1)}
+    return {
+        'evaluations': len(rows),
+        'timed_evaluations': len(rows) - 1,
+        'learn_wall_seconds': wall,
+        'learn_sim_seconds': sim,
+        'real_time_factor': sim / wall,
+        'evaluations_per_minute': (len(rows) - 1) / wall * 60.0,
+        'sim_seconds_per_evaluation': sim / (len(rows) - 1),
+        'total_wall_seconds': total_wall,
+        'cpu_share': cpu,
+        'cpu_share_total': sum(cpu.values()),
+        'cpu_seconds_per_sim_second': sum(cpu.values()) * wall / sim,
+    }
+
+
+def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int = 1,
+        sim_seconds: float = 10.0, robot: str = 'ers7') -> dict[str, Any]:
+    """The graph ``repeats`` times, the sim core once before and once after (same invocation)."""
+    from aibo_gait_ros.bench import sim as sim_bench
+    core = [sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor']]
+    runs = [run_learn(evaluations=evaluations, seed=seed, field=field) for _ in range(repeats)]
+    core.append(sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor'])
+    core_rtf = sum(core) / len(core)
+    rtfs = sorted(r['real_time_factor'] for r in runs)
+    best = max(runs, key=lambda r: r['real_time_factor'])
+    median = rtfs[len(rtfs) // 2]
+    return {
+        'benchmark': 'graph',
+        'robot': robot,
+        'evaluations': evaluations,
+        'field_protocol': field,
+        'repeats': repeats,
+        'real_time_factor': median,
+        'real_time_factors': rtfs,
+        'evaluations_per_minute': sorted(r['evaluations_per_minute'] for r in runs)[len(runs) // 2],
+        'baseline': 'the simulator core alone (bench sim), before and after the graph runs',
+        'sim_core_real_time_factor': core_rtf,
+        'sim_core_real_time_factors': core,
+        'graph_to_sim_ratio': median / core_rtf,
+        'cpu_share': best['cpu_share'],
+        'cpu_share_total': best['cpu_share_total'],
+        'cpu_seconds_per_sim_second': best['cpu_seconds_per_sim_second'],
+        'runs': runs,
+    }
+
+
+def summary(result: dict[str, Any]) -> str:
+    """Human-readable lines of ``bench graph``."""
+    cpu = ', '.join(f'{k} {100 * v:.0f} %' for k, v in sorted(
+        result['cpu_share'].items(), key=lambda kv: -kv[1]))
+    return (f"graph ({result['robot']}, {result['evaluations']} evaluations, "
+            f"{'field' if result['field_protocol'] else 'no field'}, "
+            f"{result['repeats']} run(s)): {result['real_time_factor']:.2f}x real time, "
+            f"{result['evaluations_per_minute']:.1f} evaluations/min; sim core alone "
+            f"{result['sim_core_real_time_factor']:.1f}x (same invocation): graph/core "
+            f"{result['graph_to_sim_ratio']:.3f}\n"
+            f"  CPU {result['cpu_seconds_per_sim_second']:.2f} s per sim s; "
+            f"shares of a core while learning: {cpu}")
