@@ -65,7 +65,7 @@ class _CpuSampler(threading.Thread):
         super().__init__(daemon=True)
         self.root, self.period = root, period
         self.samples: list[tuple[float, dict[str, float]]] = []
-        self._stop = threading.Event()
+        self._done = threading.Event()
 
     def sample(self) -> dict[str, float]:
         out: dict[str, float] = {}
@@ -80,11 +80,11 @@ class _CpuSampler(threading.Thread):
         return out
 
     def run(self) -> None:
-        while not self._stop.wait(self.period):
+        while not self._done.wait(self.period):
             self.samples.append((time.time(), self.sample()))
 
     def stop(self) -> None:
-        self._stop.set()
+        self._done.set()
         self.join(2.0)
 
     def at(self, wall: float) -> dict[str, float]:
