@@ -1,4 +1,11 @@
-"""What every node's ``main`` shares: init, spin, clean shutdown, one-line errors."""
+"""What every node's ``main`` shares: init, spin, clean shutdown, one-line errors.
+
+Every node started through :func:`run_node` has one more parameter, ``executor`` (str,
+``single_threaded``): ``single_threaded`` spins it with rclpy's SingleThreadedExecutor;
+``events`` with ``rclpy.experimental.EventsExecutor``, whose per-message cost is a fraction of
+it (the executor loop runs in C++). The EventsExecutor's ``spin()`` fires no timer with these
+wheels, so it is spun with ``spin_once`` in a loop, which fires them (steady and sim time).
+"""
 from __future__ import annotations
 
 import os
@@ -12,9 +19,15 @@ from rclpy.node import Node
 from aibo_gait_ros.core.errors import AiboGaitError
 
 
+EXECUTORS = ('single_threaded', 'events')
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
              executor_factory: Callable[[], object] | None = None) -> int:
     """Create the node, spin it until Ctrl-C / shutdown, clean up (STYLE.md, Jazzy idiom).
+
+    The executor is ``executor_factory()`` if given, else the one the node's ``executor``
+    parameter names.
 
     A configuration error (:class:`AiboGaitError`) ends the process with a one-line reason
     and exit code 2 instead of a traceback.
@@ -24,9 +37,24 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     node = None
     try:
         node = factory()
-        executor = executor_factory() if executor_factory else SingleThreadedExecutor()
+        kind = (node.get_parameter('executor') if node.has_parameter('executor')
+                else node.declare_parameter('executor', EXECUTORS[0])).value
+        if kind not in EXECUTORS:
+            raise AiboGaitError(f'executor must be one of {EXECUTORS}, got {kind!r}')
+        if executor_factory is not None:
+            executor = executor_factory()
+        elif kind == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        if kind == 'events' and executor_factory is None:
+            context = node.context
+            while context.ok():
+                executor.spin_once(timeout_sec=1.0)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except AiboGaitError as exc:

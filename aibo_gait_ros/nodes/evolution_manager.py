@@ -43,6 +43,8 @@ class EvolutionManagerNode(Node):
     """Runs the optimizer against one or several robots (core.manager does the bookkeeping).
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py).
         run_id (str, ''): first part of every gait id; '' = ``run-<local date-time>`` (on resume:
             the checkpoint's).
         optimizer (str, 'paper'): ``paper`` (Röfer 2004), ``cmaes``, ``one_plus_one``,
@@ -167,6 +169,9 @@ class EvolutionManagerNode(Node):
         self.run_id = run_id
         self._done_logged = False
         self._connected: dict[str, bool] = {}
+        # read by run_node (nodes/_common.py); declared here, before the callback below
+        # that keeps every other parameter fixed for a run
+        p('executor', 'single_threaded')
         self.add_on_set_parameters_callback(self._on_set)
 
         self._gait_pubs = {r: self.create_publisher(GaitParameters, _topic(r, 'gait_parameters'),

@@ -26,6 +26,8 @@ class FitnessAssessorNode(Node):
     timeout runs on a STEADY-clock timer, so it fires even when sim time stops.
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py; the learn graph's choice).
         alpha (float, 0.1): m/rad, weight of the rotation error in eq. (13).
         beta (float, 20.0): s/m, weight of the motion error in eq. (15).
         gamma (float, 0.1): s²/m, weight of the vibration in eq. (15).

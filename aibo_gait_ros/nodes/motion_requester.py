@@ -17,6 +17,8 @@ class MotionRequester(Node):
     """Publishes the requested motion of a scenario at a fixed rate.
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py; the learn graph's choice).
         scenario (str, 'forward'): one of ``forward``, ``backward`` (as fast as possible:
             more than any gait can do, so fitness measures the shortfall), ``fixed``.
         robot (str, 'ers7'): selects the "as fast as possible" speed (0.6 / 0.45 m/s).

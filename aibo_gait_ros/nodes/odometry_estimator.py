@@ -33,6 +33,8 @@ class OdometryEstimatorNode(Node):
     node clock is not used for any computation.
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py; the learn graph's choice).
         robot (str, 'ers7'): robot model (``config/robots/<robot>.yaml``) for the forward
             kinematics: ``ers7`` or ``ers210``.
         legs (str[2], ['lh', 'rh']): the (left, right) legs whose joint angles and paw

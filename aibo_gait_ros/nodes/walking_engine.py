@@ -34,6 +34,8 @@ class WalkingEngineNode(Node):
     """Turns the gait parameter set and the requested motion into joint targets every 8 ms.
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py; the learn graph's choice).
         robot (str, 'ers7'): ``ers7`` or ``ers210`` (config/robots/).
         gait_file (str, ''): gait YAML to start with (the format evolution_manager exports as
             best_gait.yaml); '' = the robot's starting gait in config/gaits/.

@@ -154,11 +154,12 @@ def test_report_matches_the_core(ros, start_node):
     _same(d.reports[0], want[0])
 
 
-def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node):
+@pytest.mark.parametrize('executor', ['single_threaded', 'events'])
+def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node, executor):
     """Pause at 3.52 s, release at 4.48 s: no report for the first attempt; the attempt
     restarts at the first step start after the release (steps of 60 frames: frame 600 = 4.80 s),
-    so the window is [4.80 + 2 s, 4.80 + 5 s]."""
-    proc = start_node('fitness_assessor')
+    so the window is [4.80 + 2 s, 4.80 + 5 s] (on either executor)."""
+    proc = start_node('fitness_assessor', ros_args=['-p', f'executor:={executor}'])
     d = Driver(ros)
     d.connect(proc)
     # frames 0..439 walk, 440..559 paused, 560.. walk again (3.52 s = frame 440, 4.48 s = 560)
@@ -175,9 +176,12 @@ def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node):
     assert want[0].stamp == pytest.approx(4.80 + 5.0)
 
 
-def test_stopped_sensor_stream_gives_sensor_timeout(ros, start_node):
-    """The streams stop 1 s into an individual: sensor_timeout (1 s, steady clock) is reported."""
-    proc = start_node('fitness_assessor', ros_args=['-p', 'sensor_timeout:=1.0'])
+@pytest.mark.parametrize('executor', ['single_threaded', 'events'])
+def test_stopped_sensor_stream_gives_sensor_timeout(ros, start_node, executor):
+    """The streams stop 1 s into an individual: sensor_timeout (1 s, steady clock) is reported
+    (on either executor: the EventsExecutor fires the steady poll timer too)."""
+    proc = start_node('fitness_assessor', ros_args=['-p', 'sensor_timeout:=1.0',
+                                                    '-p', f'executor:={executor}'])
     d = Driver(ros)
     d.connect(proc)
     d.play(stream(1.0))
