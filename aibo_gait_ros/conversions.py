@@ -90,44 +90,68 @@ def _first_duplicate(items: Iterable[str]) -> str | None:
 
 # --- robot frames (sensor bridge) ----------------------------------------------------------
 
+class FrameMessages:
+    """The bridge's messages of a backend SensorFrame, built once and refilled every frame.
+
+    Constructing an Imu or an Odometry (their fixed-size covariance arrays) costs more than
+    filling one, and ``publish`` serializes at once, so the bridge reuses these objects:
+    :meth:`fill` sets the frame's fields and returns joint_states, foot_contacts, imu,
+    back_switch, and ground_truth/odom when asked for and the frame carries ground truth.
+    """
+
+    def __init__(self, *, joint_names: Sequence[str], legs: Sequence[str],
+                 frame_id: str = 'base_link', ground_truth: bool = True) -> None:
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import Imu, JointState
+
+        from aibo_gait_ros.msg import FootContacts
+        self.ground_truth = ground_truth
+        self.js = JointState()
+        self.js.name = list(joint_names)
+        self.fc = FootContacts()
+        self.fc.names = list(legs)
+        self.imu = Imu()
+        self.imu.header.frame_id = frame_id
+        self.imu.orientation_covariance[0] = -1.0          # no orientation estimate (REP-145)
+        self.imu.angular_velocity_covariance[0] = -1.0     # the Aibo has no gyroscope
+        self.odo = Odometry()
+        self.odo.header.frame_id, self.odo.child_frame_id = 'field', frame_id
+
+    def fill(self, frame, *, stamp: Time) -> dict:
+        from std_msgs.msg import Bool
+        js, fc, imu = self.js, self.fc, self.imu
+        js.header.stamp = stamp
+        js.position = [float(v) for v in frame.joint_positions]
+        fc.header.stamp = stamp
+        fc.contact = [bool(c) for c in frame.paw_contacts]
+        imu.header.stamp = stamp
+        a = frame.acceleration
+        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
+            float(a[0]), float(a[1]), float(a[2]))
+        out = {'joint_states': js, 'foot_contacts': fc, 'imu': imu,
+               'back_switch': Bool(data=bool(frame.back_switch))}
+        truth = getattr(frame, 'truth', None) if self.ground_truth else None
+        if truth is not None:
+            odo = self.odo
+            odo.header.stamp = stamp
+            pose, p, q = odo.pose.pose, truth.position, truth.orientation
+            pose.position.x, pose.position.y, pose.position.z = (
+                float(p[0]), float(p[1]), float(p[2]))
+            (pose.orientation.w, pose.orientation.x, pose.orientation.y,
+             pose.orientation.z) = (float(v) for v in q)
+            tw, v = odo.twist.twist, truth.twist
+            tw.linear.x, tw.linear.y, tw.angular.z = float(v[0]), float(v[1]), float(v[2])
+            out['ground_truth/odom'] = odo
+        return out
+
+
 def frame_to_msgs(frame, *, stamp: Time, joint_names: Sequence[str], legs: Sequence[str],
                   frame_id: str = 'base_link', ground_truth: bool = True) -> dict:
     """A backend SensorFrame as the bridge's messages: joint_states, foot_contacts, imu,
-    back_switch, and ground_truth/odom when asked for and the frame carries ground truth."""
-    from nav_msgs.msg import Odometry
-    from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import Bool
-
-    from aibo_gait_ros.msg import FootContacts
-    js = JointState()
-    js.header.stamp = stamp
-    js.name = list(joint_names)
-    js.position = [float(v) for v in frame.joint_positions]
-    fc = FootContacts()
-    fc.header.stamp = stamp
-    fc.names = list(legs)
-    fc.contact = [bool(c) for c in frame.paw_contacts]
-    imu = Imu()
-    imu.header.stamp, imu.header.frame_id = stamp, frame_id
-    imu.orientation_covariance[0] = -1.0          # no orientation estimate (REP-145)
-    imu.angular_velocity_covariance[0] = -1.0     # the Aibo has no gyroscope
-    a = frame.acceleration
-    imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
-        float(a[0]), float(a[1]), float(a[2]))
-    out = {'joint_states': js, 'foot_contacts': fc, 'imu': imu,
-           'back_switch': Bool(data=bool(frame.back_switch))}
-    truth = getattr(frame, 'truth', None) if ground_truth else None
-    if truth is not None:
-        odo = Odometry()
-        odo.header.stamp, odo.header.frame_id, odo.child_frame_id = stamp, 'field', frame_id
-        p, q = truth.position, truth.orientation
-        odo.pose.pose.position.x, odo.pose.pose.position.y, odo.pose.pose.position.z = (
-            float(p[0]), float(p[1]), float(p[2]))
-        (odo.pose.pose.orientation.w, odo.pose.pose.orientation.x,
-         odo.pose.pose.orientation.y, odo.pose.pose.orientation.z) = (float(v) for v in q)
-        odo.twist.twist = array_to_twist(truth.twist)
-        out['ground_truth/odom'] = odo
-    return out
+    back_switch, and ground_truth/odom when asked for and the frame carries ground truth
+    (new message objects; the bridge refills one :class:`FrameMessages`)."""
+    return FrameMessages(joint_names=joint_names, legs=legs, frame_id=frame_id,
+                         ground_truth=ground_truth).fill(frame, stamp=stamp)
 
 
 def joint_command_msg(positions: Sequence[float], joint_names: Sequence[str], *,

@@ -14,7 +14,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
-from aibo_gait_ros.conversions import float_to_stamp, frame_to_msgs
+from aibo_gait_ros.conversions import FrameMessages, float_to_stamp
 from aibo_gait_ros.core.backend import create_backend
 from aibo_gait_ros.core.bridge import (EdgeDetector, LockStep, SimBridgeOptions,
                                        sim_backend_kwargs)
@@ -33,6 +33,8 @@ class SensorBridge(Node):
     """Publishes the robot's sensor frames every 8 ms and forwards joint commands to it.
 
     Parameters:
+        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
+            EventsExecutor (nodes/_common.py; the learn graph's choice).
         backend (str, 'sim'): the robot backend (``core.backend.BACKENDS``): ``sim`` is the
             MuJoCo Aibo.
         robot (str, 'ers7'): ``ers7`` or ``ers210`` (config/robots/).
@@ -52,6 +54,12 @@ class SensorBridge(Node):
             clock to hold sim time until fitness_assessor/pause has answered (so the pause
             takes effect at the edge's sim time); 0 disables.
         publish_ground_truth (bool, true): publish ``ground_truth/odom`` (evaluation only).
+        clock_period (float, 0.0): accelerated mode: s of sim time between ``clock``
+            messages; 0: every frame. Each message wakes every node with ``use_sim_time``,
+            so a graph whose sim-time timers are coarse (the learn graph) publishes less often.
+        back_switch_period (float, 0.0): s of sim time between ``back_switch`` messages
+            while the switch does not change; every change is published at once. 0: every
+            frame.
         reset_on_first_command (bool, true): restart the robot standing in the first commanded
             pose, so the gait starts from its own posture.
 
@@ -59,9 +67,11 @@ class SensorBridge(Node):
         joint_states (sensor_msgs/JointState): measured angles, rad, every frame.
         foot_contacts (aibo_gait_ros/FootContacts): paw switches lf rf lh rh.
         imu (sensor_msgs/Imu): linear_acceleration, m/s^2 (no orientation, no gyro).
-        back_switch (std_msgs/Bool): true while pressed.
+        back_switch (std_msgs/Bool): true while pressed (every frame, or on every change
+            and every ``back_switch_period``).
         ground_truth/odom (nav_msgs/Odometry): sim only, frame ``field``.
-        clock (rosgraph_msgs/Clock): accelerated mode only: the robot's sim time.
+        clock (rosgraph_msgs/Clock): accelerated mode only: the robot's sim time (every
+            frame, or every ``clock_period``).
 
     Subscribes:
         joint_commands (sensor_msgs/JointState): 12 target positions, rad. Unknown or missing
@@ -90,6 +100,14 @@ class SensorBridge(Node):
             power_off_time=float(p('power_off_time', -1.0).value))
         self.publish_truth = bool(p('publish_ground_truth', True).value)
         self.pause_wait = float(p('pause_wait', 1.0).value)
+        self.clock_period = float(p('clock_period', 0.0).value)
+        self.switch_period = float(p('back_switch_period', 0.0).value)
+        if self.clock_period < 0 or self.switch_period < 0:
+            raise BackendError('clock_period and back_switch_period must be >= 0 s, got '
+                               f'{self.clock_period} and {self.switch_period}')
+        self.next_clock = -float('inf')           # sim time of the next clock message
+        self.next_switch = -float('inf')          # ... and of the next unchanged back_switch
+        self.last_switch: bool | None = None
         self.block_since: float | None = None     # steady time a pause call began to hold sim
         self.deferred = False                     # the answering command came while held
         self.reset_on_first = bool(p('reset_on_first_command', True).value)
@@ -113,6 +131,8 @@ class SensorBridge(Node):
             'ground_truth/odom': self.create_publisher(Odometry, 'ground_truth/odom',
                                                        reliable_qos(depth)),
         }
+        self.frame_msgs = FrameMessages(joint_names=JOINT_NAMES, legs=LEGS,
+                                        ground_truth=self.publish_truth)
         self.clock_pub = (self.create_publisher(ClockMsg, 'clock', reliable_qos(10))
                           if self.mode == 'accelerated' else None)
         self.create_subscription(JointState, 'joint_commands', self._on_command, reliable_qos(10))
@@ -150,10 +170,17 @@ class SensorBridge(Node):
         stamp = (float_to_stamp(sim_t) if self.mode == 'accelerated'
                  else self.get_clock().now().to_msg())
         self.last_sim_t = sim_t
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and (sim_t >= self.next_clock
+                                           or sim_t < self.next_clock - self.clock_period):
             self.clock_pub.publish(ClockMsg(clock=stamp))
-        msgs = frame_to_msgs(frame, stamp=stamp, joint_names=JOINT_NAMES, legs=LEGS,
-                             ground_truth=self.publish_truth)
+            self.next_clock = sim_t + self.clock_period - 1e-9
+        msgs = self.frame_msgs.fill(frame, stamp=stamp)
+        pressed = bool(frame.back_switch)
+        if pressed == self.last_switch and sim_t < self.next_switch:
+            del msgs['back_switch']
+        else:
+            self.last_switch = pressed
+            self.next_switch = sim_t + self.switch_period - 1e-9
         for topic, msg in msgs.items():
             self.pubs[topic].publish(msg)
         edge = self.switch.update(frame.back_switch)

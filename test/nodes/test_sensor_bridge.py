@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
@@ -102,12 +103,46 @@ def test_bad_commands_rejected_last_valid_held(ros, start_node):
         assert reason in log, reason
 
 
-def test_field_end_presses_switch_and_calls_pause(ros, start_node):
+def test_clock_and_back_switch_periods(ros, start_node):
+    """clock_period 0.04 s: `clock` every 5th frame, each at a frame's stamp; back_switch_period
+    1 s: the unchanged switch about once a second of sim time (learn-graph settings, on the
+    EventsExecutor)."""
+    robot = load_robot('ers7')
+    bridge = start_node('sensor_bridge', ros_args=[
+        '-p', 'field_protocol:=false', '-p', 'lockstep_timeout:=3.0', '-p', 'clock_period:=0.04',
+        '-p', 'back_switch_period:=1.0', '-p', 'executor:=events'])
+    a = Answerer(ros, standing_pose(robot))
+    switch: list[bool] = []
+    a.node.create_subscription(Bool, 'back_switch', lambda m: switch.append(m.data), 100)
+    assert ros.spin_until(lambda: len(a.frames) >= 400, 40.0), bridge.output()
+    ros.spin_for(0.3)
+    frames = {_ns(f.header.stamp) for f in a.frames}
+    clock = [c for c in a.clock if c > min(frames)]
+    assert set(clock) <= frames
+    assert all(b - c == 5 * NS_PER_FRAME for c, b in zip(clock, clock[1:])), clock[:10]
+    seconds = (max(frames) - min(frames)) * 1e-9
+    assert 1 <= len(switch) <= seconds + 2 and not any(switch), (len(switch), seconds)
+
+
+LEARN_GRAPH_ARGS = {   # what graph.build_graph sets in accelerated mode (beyond the defaults)
+    'sensor_bridge': ['-p', 'executor:=events', '-p', 'clock_period:=0.04',
+                      '-p', 'back_switch_period:=1.0'],
+    'walking_engine': ['-p', 'executor:=events'],
+    'motion_requester': ['-p', 'executor:=events'],
+}
+
+
+@pytest.mark.parametrize('settings', ['defaults', 'learn_graph'])
+def test_field_end_presses_switch_and_calls_pause(ros, start_node, settings):
     """At the field end the robot is picked up, turned ~180° and set down; the bridge calls
-    fitness_assessor/pause with true, then false."""
-    start_node('sensor_bridge', ros_args=['-p', 'start_pose:=[1.55, 0.0, 0.0]', '-p', 'seed:=3'])
-    start_node('walking_engine')
-    start_node('motion_requester', ros_args=['-p', 'use_sim_time:=true'])
+    fitness_assessor/pause with true, then false (with the nodes' defaults, and with the learn
+    graph's EventsExecutor, clock and back-switch periods)."""
+    extra = LEARN_GRAPH_ARGS if settings == 'learn_graph' else {}
+    start_node('sensor_bridge', ros_args=['-p', 'start_pose:=[1.55, 0.0, 0.0]', '-p', 'seed:=3',
+                                          *extra.get('sensor_bridge', [])])
+    start_node('walking_engine', ros_args=extra.get('walking_engine', []))
+    start_node('motion_requester', ros_args=['-p', 'use_sim_time:=true',
+                                             *extra.get('motion_requester', [])])
     node = ros.node('field_watch')
     calls: list[bool] = []
     switch: list[bool] = []
