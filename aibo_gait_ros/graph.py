@@ -6,8 +6,11 @@ No rclpy import here.
 
 Per robot (namespace ``''`` for one robot, ``robot1 .. robotK`` for several): sensor_bridge,
 walking_engine, odometry_estimator, fitness_assessor, motion_requester. In accelerated mode
-the bridge publishes the robot's ``clock`` and every other node of that robot remaps
-``/clock`` to it and runs with ``use_sim_time``. The evolution manager is under no robot's
+the bridge publishes the robot's ``clock``; the nodes that read their node clock (the motion
+requester's sim-time timer) remap ``/clock`` to it and run with ``use_sim_time``. The engine,
+odometry and assessor work on the messages' stamps alone, so they do not follow the clock
+(each ``clock`` message would wake them for nothing), and the bridge publishes ``clock``
+only as often as the requester's timer needs it. The evolution manager is under no robot's
 clock.
 """
 from __future__ import annotations
@@ -20,6 +23,13 @@ import yaml
 
 ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
                'motion_requester')
+#: the robot nodes that read their node clock in accelerated mode (use_sim_time)
+SIM_CLOCK_NODES = ('motion_requester',)
+#: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
+REQUEST_RATE = 25.0
+#: the executor of the nodes of the learn graph (nodes/_common.py): the EventsExecutor's
+#: per-message cost is a fraction of the SingleThreadedExecutor's
+EXECUTOR = {'executor': 'events'}
 
 
 @dataclass(frozen=True)
@@ -90,23 +100,30 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
         sim_clock = {'use_sim_time': True} if accelerated else {}
         remap = ((('/clock', clock_topic),) if accelerated and ns else ())
         specs.append(NodeSpec('sensor_bridge', ns, {
-            'robot': opts.robot, 'clock_mode': mode, 'seed': opts.seed * 1000 + k,
+            **EXECUTOR, 'robot': opts.robot, 'clock_mode': mode, 'seed': opts.seed * 1000 + k,
             'field_protocol': opts.field_protocol, 'publish_ground_truth': opts.ground_truth,
             # far end of the field behind the robot: the longest walk before the first turn
             'start_pose': [-1.6, 0.3 * (k - (opts.robots - 1) / 2), 0.0],
             # longer than the engine's hold for the next gait (4 s): while it waits for the
             # evolution manager, sim time must not move on
             'lockstep_timeout': 5.0,
+            # accelerated: as often as the requester's timer needs the clock; the back
+            # switch on every change (and once a second), not every frame
+            **({'clock_period': 1.0 / REQUEST_RATE, 'back_switch_period': 1.0}
+               if accelerated else {}),
         }))
         specs.append(NodeSpec('walking_engine', ns, {
-            'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
+            **EXECUTOR, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
             'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
-            'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay, **sim_clock,
-        }, remap))
-        specs.append(NodeSpec('odometry_estimator', ns, {'robot': opts.robot, **sim_clock}, remap))
-        specs.append(NodeSpec('fitness_assessor', ns, dict(sim_clock), remap))
+            'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
+        }))
+        # nobody in the learn graph listens to odom: 10 Hz instead of every frame
+        specs.append(NodeSpec('odometry_estimator', ns, {**EXECUTOR, 'robot': opts.robot,
+                                                         'odom_rate': 10.0}))
+        specs.append(NodeSpec('fitness_assessor', ns, dict(EXECUTOR)))
         specs.append(NodeSpec('motion_requester', ns, {
-            'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed, **sim_clock,
+            **EXECUTOR, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
+            'rate': REQUEST_RATE, **sim_clock,
         }, remap))
     specs.append(NodeSpec('evolution_manager', '', {
         'robot': opts.robot, 'optimizer': opts.optimizer, 'seed': opts.seed,

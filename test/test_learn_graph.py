@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from aibo_gait_ros.graph import LearnOptions, build_graph, robot_namespaces
+from aibo_gait_ros.graph import SIM_CLOCK_NODES, LearnOptions, build_graph, robot_namespaces
 
 SHARE_LAUNCH = Path(sys.prefix) / 'share' / 'aibo_gait_ros' / 'launch' / 'learn.launch.py'
 
@@ -39,8 +39,9 @@ def test_launch_file_is_installed_and_matches_learn():
 
 
 def test_graph_per_robot_clock_and_namespaces():
-    """Each robot has its five nodes; in accelerated mode all but the bridge follow that
-    robot's clock, and the manager serves every namespace under no robot's clock."""
+    """Each robot has its five nodes; in accelerated mode the requester (the one node with a
+    sim-time timer) follows that robot's clock, the others work on message stamps and do not
+    wake on it, and the manager serves every namespace under no robot's clock."""
     specs = build_graph(LearnOptions(robots=2))
     assert robot_namespaces(2) == ['robot1', 'robot2']
     for ns in ('robot1', 'robot2'):
@@ -49,10 +50,23 @@ def test_graph_per_robot_clock_and_namespaces():
                              'fitness_assessor', 'motion_requester'}
         assert mine['sensor_bridge'].parameters['clock_mode'] == 'accelerated'
         assert 'use_sim_time' not in mine['sensor_bridge'].parameters
-        for name in ('walking_engine', 'odometry_estimator', 'fitness_assessor', 'motion_requester'):
+        # the bridge publishes the clock as often as the requester's timer ticks
+        rate = mine['motion_requester'].parameters['rate']
+        assert mine['sensor_bridge'].parameters['clock_period'] == 1.0 / rate
+        for name in SIM_CLOCK_NODES:
             assert mine[name].parameters['use_sim_time'] is True
             assert ('/clock', f'/{ns}/clock') in mine[name].remappings
+        for name in set(mine) - set(SIM_CLOCK_NODES):
+            assert 'use_sim_time' not in mine[name].parameters
+            assert not mine[name].remappings
     manager = [s for s in specs if s.executable == 'evolution_manager']
     assert len(manager) == 1 and manager[0].namespace == ''
     assert manager[0].parameters['robots'] == ['robot1', 'robot2']
     assert 'use_sim_time' not in manager[0].parameters
+
+
+def test_realtime_graph_publishes_no_clock():
+    """In real-time mode no node follows a sim clock and the bridge has no clock period."""
+    for spec in build_graph(LearnOptions(realtime=True)):
+        assert 'use_sim_time' not in spec.parameters and not spec.remappings
+        assert 'clock_period' not in spec.parameters
