@@ -17,7 +17,7 @@ import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from std_msgs.msg import Bool
 
 from aibo_gait_ros.conversions import twist_to_array
@@ -89,7 +89,9 @@ class LearnMonitor:
             EvolutionStatus, '/evolution/status', self._on_status,
             QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # no timers here: the EventsExecutor's per-message cost is a fraction of the
+        # SingleThreadedExecutor's (2 messages a frame); spun with spin_once (nodes/_common.py)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         new = not self.out_path.exists()
