@@ -27,9 +27,11 @@ ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness
 SIM_CLOCK_NODES = ('motion_requester',)
 #: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
 REQUEST_RATE = 25.0
-#: the executor of the nodes of the learn graph (nodes/_common.py): the EventsExecutor's
-#: per-message cost is a fraction of the SingleThreadedExecutor's
-EXECUTOR = {'executor': 'events'}
+#: the executor of the robot nodes of the learn graph (nodes/_common.py). ``events`` cuts
+#: their CPU by a third (2.4x -> 3.7x real time with the rest), but every sim-time margin of
+#: the hand-off (handoff_delay, the assessor's result_wait) is then less wall time, and
+#: test_learn's same-seed runs differed more often on the loaded machine (docs/NOTES-learn.md).
+EXECUTOR = {'executor': 'single_threaded'}
 
 
 @dataclass(frozen=True)

@@ -122,7 +122,10 @@ class SensorBridge(Node):
                              if backend == 'sim' else {})
         self.frame = self.backend.reset(**self.reset_kwargs)
 
-        depth = 50
+        # 2 s of frames, as deep as the odometry's and assessor's reliable subscriptions: a
+        # KEEP_LAST writer drops its oldest sample when its history is full, acknowledged or
+        # not, so a shallower history loses frames of a consumer lagging behind the lock-step
+        depth = 250
         self.pubs = {
             'joint_states': self.create_publisher(JointState, 'joint_states', reliable_qos(depth)),
             'foot_contacts': self.create_publisher(FootContacts, 'foot_contacts', reliable_qos(depth)),

@@ -103,7 +103,8 @@ class WalkingEngineNode(Node):
         self.held_since = 0.0
 
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
-        self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(50))
+        # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
+        self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, 10)
         self.create_subscription(GaitParameters, 'gait_parameters', self._on_gait,
                                  gait_parameters_qos())
