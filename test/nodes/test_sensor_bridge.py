@@ -115,9 +115,11 @@ def test_clock_and_back_switch_periods(ros, start_node):
     switch: list[bool] = []
     a.node.create_subscription(Bool, 'back_switch', lambda m: switch.append(m.data), 100)
     assert ros.spin_until(lambda: len(a.frames) >= 400, 40.0), bridge.output()
-    ros.spin_for(0.3)
-    frames = {_ns(f.header.stamp) for f in a.frames}
-    clock = [c for c in a.clock if c > min(frames)]
+    a.answer = False                 # sim time stops: the last frames' messages arrive
+    ros.spin_for(0.5)
+    # from the restart on the first command (sim time 10 s): before it the bridge ran free
+    frames = {_ns(f.header.stamp) for f in a.frames} & set(range(10 * 10**9, 10**12, NS_PER_FRAME))
+    clock = [c for c in a.clock if min(frames) <= c <= max(frames)]
     assert set(clock) <= frames
     assert all(b - c == 5 * NS_PER_FRAME for c, b in zip(clock, clock[1:])), clock[:10]
     seconds = (max(frames) - min(frames)) * 1e-9
