@@ -18,7 +18,7 @@ from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import reliable_qos, run_node
+from aibo_gait_ros.nodes._common import EXECUTORS, reliable_qos, run_node
 
 
 class FitnessAssessorNode(Node):
@@ -51,7 +51,9 @@ class FitnessAssessorNode(Node):
         poll_period (float, 0.1): s, steady-clock period of the timeout check.
         edge_wait (float, 0.5): s on the steady clock a ~/pause call waits for its stamped
             edge on back_switch/edge (published just before the call) while that topic has a
-            publisher; without one the pause takes effect at the newest step_phase seen.
+            publisher; without one the pause takes effect at the newest step_phase seen. Not
+            on ``executor:=events`` (rclpy's EventsExecutor does not finish a coroutine
+            callback): there a call is answered at once, at its edge's stamp if it came first.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
             under heavy load 250 lost step_phase samples).
 
@@ -111,7 +113,10 @@ class FitnessAssessorNode(Node):
         self._waiting: deque[tuple[bool, Future, float]] = deque()
         # its own callback group: while a call waits for its edge, the inputs (default group)
         # are handled; one call at a time (single-threaded: no locks needed)
-        self.create_service(SetBool, '~/pause', self._on_pause,
+        # rclpy's EventsExecutor never runs a coroutine callback to its end (a call hung for
+        # good): there the pause is answered at once, at the edge's stamp if the edge came first
+        events = self.declare_parameter('executor', EXECUTORS[0]).value == 'events'
+        self.create_service(SetBool, '~/pause', self._on_pause_now if events else self._on_pause,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(period, self._poll, clock=self._steady)
@@ -173,6 +178,16 @@ class FitnessAssessorNode(Node):
             future = Future()
             self._waiting.append((value, future, self._now() + self._edge_wait))
             stamp = await future
+        return self._apply_pause(value, stamp, response)
+
+    def _on_pause_now(self, request: SetBool.Request, response: SetBool.Response
+                      ) -> SetBool.Response:
+        """``~/pause`` on the EventsExecutor: no waiting for the edge."""
+        value = bool(request.data)
+        return self._apply_pause(value, self._claim_edge(value), response)
+
+    def _apply_pause(self, value: bool, stamp: float | None, response: SetBool.Response
+                     ) -> SetBool.Response:
         self._report(self._assessor.pause(value, stamp=stamp))
         gait = self._assessor.current_gait or '(none yet)'
         at = 'at the newest step_phase' if stamp is None else f'at {stamp:.3f} s'
