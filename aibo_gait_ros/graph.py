@@ -41,7 +41,7 @@ class LearnOptions:
     robot: str = 'ers7'
     scenario: str = 'forward'
     optimizer: str = 'paper'
-    evaluations: int = 120
+    evaluations: int = 200
     robots: int = 1
     realtime: bool = False
     out_dir: str = 'results/learn'

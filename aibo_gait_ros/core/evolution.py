@@ -169,6 +169,14 @@ class PaperSettings:
     individual above which every second child is mutated ("more than 50 %"); ``include_seed``
     puts the unmutated seed in the initial population (the paper mutates every member);
     ``max_generations`` makes ``stop()`` report once reached (None: never).
+
+    ``restart_every`` (generations, None: never) is the paper's battery change: "whenever the
+    battery of the robot is empty, the best individual found so far is used to form the basis
+    for the next evolution run". After every ``restart_every`` generations the next population
+    is made as the first one was, by mutation (eq. 9), from the best individual found so far
+    instead of the seed (with ``include_seed``, that best individual itself is member 0).
+    Crossover only makes affine combinations of its parents, so without mutation a run stays in
+    the affine hull of its first population; a restart opens a fresh one around the best.
     """
 
     population_size: int = 15
@@ -176,6 +184,7 @@ class PaperSettings:
     copy_threshold: float = 0.5
     include_seed: bool = False
     max_generations: int | None = None
+    restart_every: int | None = None
 
 
 class PaperEvolution(BatchOptimizer):
@@ -194,23 +203,43 @@ class PaperEvolution(BatchOptimizer):
             raise OptimizerError(f'first_crossover must be {INTERPOLATE!r} or {EXTRAPOLATE!r}')
         if not 0.0 <= s.copy_threshold < 1.0:
             raise OptimizerError(f'copy_threshold must be in [0, 1), got {s.copy_threshold}')
+        if s.restart_every is not None and int(s.restart_every) < 1:
+            raise OptimizerError(f'restart_every must be >= 1 generation or None, '
+                                 f'got {s.restart_every}')
+
+    def restarts_at(self, generation: int) -> bool:
+        """Whether ``generation`` (>= 1) is the first of a new evolution run (a restart)."""
+        k = self.settings.restart_every
+        return k is not None and generation > 0 and generation % int(k) == 0
 
     def crossover_for(self, generation: int) -> str:
-        """The crossover that creates ``generation`` (>= 1): the two kinds alternate."""
+        """The crossover that creates ``generation`` (>= 1): the two kinds alternate, starting
+        anew with ``first_crossover`` after each restart."""
         other = EXTRAPOLATE if self.settings.first_crossover == INTERPOLATE else INTERPOLATE
-        return self.settings.first_crossover if generation % 2 == 1 else other
+        k = self.settings.restart_every
+        in_run = generation % int(k) if k is not None else generation
+        return self.settings.first_crossover if in_run % 2 == 1 else other
 
-    def _first_batch(self) -> list[np.ndarray]:
+    def _mutants_of(self, origin: np.ndarray) -> list[np.ndarray]:
         # section 3: "the initial population is generated from a single individual by mutation"
         members = []
         for j in range(self.settings.population_size):
             if j == 0 and self.settings.include_seed:
-                members.append(self.x0.copy())
+                members.append(np.array(origin, dtype=float))
             else:
-                members.append(np.clip(mutate(self.x0, self.radius, self.rng), self.lower, self.upper))
+                members.append(np.clip(mutate(origin, self.radius, self.rng), self.lower, self.upper))
         return members
 
+    def _first_batch(self) -> list[np.ndarray]:
+        return self._mutants_of(self.x0)
+
     def _next_batch(self, xs: list[np.ndarray], fitnesses: np.ndarray) -> list[np.ndarray]:
+        if self.restarts_at(self.generation + 1):
+            # the battery change: a new run from the best individual found so far
+            best = self.result()
+            self.history[-1].update({'next_crossover': 'restart', 'copies': 0,
+                                     'copy_rule': False, 'restart_from': best.key})
+            return self._mutants_of(best.x)
         mode = self.crossover_for(self.generation + 1)
         offspring = breed(np.array(xs), fitnesses, mode, self.radius, self.lower, self.upper,
                           self.rng, size=self.settings.population_size,

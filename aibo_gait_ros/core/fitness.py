@@ -48,7 +48,10 @@ three topics deliver.
 Faults. ``fallen``: the low-pass filtered accelerometer (time constant ``fall_filter``) points
 more than ``fall_tilt`` from body +z (gravity no longer mostly along body −z) for
 ``fall_time`` s of IMU time. ``sensor_timeout``: :meth:`FitnessAssessor.poll` is given the
-steady time and sees no ``step_phase`` or no IMU sample for ``sensor_timeout`` s. A fault ends
+steady time and sees no ``step_phase`` or no IMU sample for ``sensor_timeout`` s, on a stream
+that has delivered before (a stream that never arrived is a connection still being made — DDS
+discovery of a freshly started bridge can take seconds on a loaded machine — not a robot that
+switched itself off; :attr:`FitnessAssessor.never_seen` names it, and the node warns). A fault ends
 the attempt with ``valid=False``; the individual is not assessed again under that gait id (the
 manager re-queues it with a new attempt id). A window that ends with no countable step is
 reported ``valid=False``, status ``no_valid_steps``.
@@ -249,6 +252,7 @@ class FitnessAssessor:
         self._fall_latched = False
         self._seen = {'phase': False, 'imu': False}
         self._last_seen: dict[str, float] | None = None
+        self._ever_seen = {'phase': False, 'imu': False}
         self._out: list[FitnessResult] = []
 
     # -- inputs --------------------------------------------------------------------------------
@@ -260,6 +264,7 @@ class FitnessAssessor:
             return self._flush()
         self._phase_frontier = sample.stamp
         self._seen['phase'] = True
+        self._ever_seen['phase'] = True
         self._current_gait = sample.gait_id
         att = self._attempt
         if att is not None and att.gait_id != sample.gait_id:
@@ -307,6 +312,7 @@ class FitnessAssessor:
         if stamp <= self._imu_frontier:
             return self._flush()
         self._seen['imu'] = True
+        self._ever_seen['imu'] = True
         self._detect_fall(stamp, acc)
         self._imu_frontier = stamp
         self._imu_t.append(stamp)
@@ -358,11 +364,16 @@ class FitnessAssessor:
         att = self._attempt
         if att is not None and not self._paused:
             silent = [k for k, t in self._last_seen.items()
-                      if steady_time - t > self.config.sensor_timeout]
+                      if self._ever_seen[k] and steady_time - t > self.config.sensor_timeout]
             if silent:
                 self._fault(att, SENSOR_TIMEOUT, self._phase_frontier)
         self._check()
         return self._flush()
+
+    @property
+    def never_seen(self) -> list[str]:
+        """The input streams ('phase', 'imu') that have not delivered a single sample yet."""
+        return [k for k, v in self._ever_seen.items() if not v]
 
     @property
     def paused(self) -> bool:

@@ -119,6 +119,8 @@ class FitnessAssessorNode(Node):
         self.create_service(SetBool, '~/pause', self._on_pause_now if events else self._on_pause,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._never_seen_since: float | None = None
+        self._never_seen_warned: float | None = None
         self.create_timer(period, self._poll, clock=self._steady)
         self._imu_warned = False
         self._last_phase = 0.0
@@ -209,7 +211,23 @@ class FitnessAssessorNode(Node):
             self.get_logger().warning(f'no back_switch/edge for pause({value}) within '
                                       f'{self._edge_wait:g} s; it takes effect now')
             future.set_result(None)
+        self._warn_never_seen(now)
         self._report(self._assessor.poll(now))
+
+    def _warn_never_seen(self, now: float) -> None:
+        # a stream that never delivered cannot time out (core docstring); say so every 5 s
+        missing = self._assessor.never_seen if self._assessor.assessing else []
+        if not missing:
+            return
+        if self._never_seen_since is None:
+            self._never_seen_since = now
+        elif now - self._never_seen_since > self._config.sensor_timeout and (
+                self._never_seen_warned is None or now - self._never_seen_warned >= 5.0):
+            self._never_seen_warned = now
+            names = ', '.join({'phase': 'step_phase', 'imu': 'imu'}[k] for k in missing)
+            self.get_logger().warning(
+                f'assessing {self._assessor.current_gait} but no {names} message has arrived '
+                f'in {now - self._never_seen_since:.1f} s: is the sensor bridge running?')
 
     def _report(self, results: list[FitnessResult]) -> None:
         for r in results:

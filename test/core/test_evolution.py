@@ -330,3 +330,55 @@ def test_without_copy_rule_population_stays_in_initial_affine_hull():
     coef = np.linalg.lstsq(basis, offsets, rcond=None)[0]
     assert np.linalg.matrix_rank(basis) == 14
     assert np.allclose(basis @ coef, offsets, atol=1e-6 * np.abs(offsets).max())
+
+
+def test_restart_mutates_best_so_far_and_leaves_the_hull():
+    """restart_every=3 (the paper's battery change): generation 3 is the best individual found so far (by told fitness) mutated by eq. 9, within one radius of it; with include_seed it is member 0 unmutated; the new population leaves the affine hull of generation 0; crossover starts anew with interpolation."""
+    d = 26
+    opt = PaperEvolution(np.zeros(d), np.full(d, -1e6), np.full(d, 1e6), np.ones(d),
+                         np.random.default_rng(8), PaperSettings(restart_every=3, include_seed=True))
+    gen0 = np.array(opt.ask())
+    opt.release()
+    rng = np.random.default_rng(9)
+    best_x, best_f = None, -1.0
+    for _ in range(3):
+        cands = opt.ask_candidates()
+        fs = rng.uniform(0.9, 1.0, len(cands))
+        opt.tell(cands, fs)
+        j = int(np.argmax(fs))
+        if fs[j] > best_f:
+            best_x, best_f = np.array(cands[j].x), float(fs[j])
+    assert opt.generation == 3
+    assert [h['next_crossover'] for h in opt.history] == [INTERPOLATE, EXTRAPOLATE, 'restart']
+    assert opt.history[-1]['restart_from'] == opt.result().key
+    new = np.array([c.x for c in opt.current_batch()])
+    assert np.array_equal(new[0], best_x)                      # include_seed: the best itself
+    assert np.all(np.abs(new[1:] - best_x) <= 1.0) and not np.any(np.all(new[1:] == best_x, axis=1))
+    basis = (gen0[1:] - gen0[0]).T
+    offsets = (new[1:] - gen0[0]).T
+    coef = np.linalg.lstsq(basis, offsets, rcond=None)[0]
+    assert not np.allclose(basis @ coef, offsets, atol=1e-3)   # out of generation 0's hull
+    assert opt.crossover_for(4) == INTERPOLATE and opt.crossover_for(5) == EXTRAPOLATE
+    assert opt.restarts_at(6) and not opt.restarts_at(5)
+
+
+def test_restart_survives_a_checkpoint():
+    """An optimizer restored from state_dict() mid-run restarts at the same generation with the same genes."""
+    from aibo_gait_ros.core.optimizers import optimizer_from_state
+    a = _optimizer(seed=11, restart_every=2)
+    rng = np.random.default_rng(12)
+    fits = [rng.uniform(0.5, 1.0, 15) for _ in range(4)]
+    cands = a.ask_candidates()
+    a.tell(cands, fits[0])
+    b = optimizer_from_state(a.state_dict())
+    for opt in (a, b):
+        for f in fits[1:]:
+            cs = opt.ask_candidates()
+            opt.tell(cs, f)
+    assert [h['next_crossover'] for h in b.history] == [INTERPOLATE, 'restart', INTERPOLATE, 'restart']
+    assert np.array_equal(np.array(a.ask()), np.array(b.ask()))
+
+
+def test_restart_every_must_be_positive():
+    with pytest.raises(OptimizerError):
+        _optimizer(restart_every=0)

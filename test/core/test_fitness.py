@@ -390,3 +390,24 @@ def test_config_rejects_unknown_odometry():
     """A misspelt odometry choice is an error."""
     with pytest.raises(FitnessError):
         FitnessConfig(odometry='swing_compensated')
+
+
+def test_a_stream_that_never_arrived_does_not_time_out():
+    """No IMU sample ever (a bridge whose imu writer DDS has not matched yet): no sensor_timeout however long it lasts; never_seen names the stream; once IMU samples flow, a later silence of them does time out."""
+    a = FitnessAssessor()
+    robot = Robot(a)
+    robot.held_imu = []
+    robot.run_until(12.0, imu_lag=10 ** 9)          # step_phase flows, every imu sample held back
+    assert a.assessing and a.never_seen == ['imu']
+    assert a.poll(robot.steady + 10.0) == []        # 10 s: five timeouts of silence, no fault
+    robot.steady += 10.0
+    robot.held_imu = []                             # the held samples are dropped, new ones flow
+    robot.run_until(12.5)
+    assert a.never_seen == []
+    robot.run_until(robot.stamp() + 0.1, imu_lag=10 ** 9)
+    res = []
+    for _ in range(60):
+        robot.run_until(robot.stamp() + 0.1, imu_lag=10 ** 9)
+        if robot.results:
+            break
+    assert [r.status for r in robot.results] == [SENSOR_TIMEOUT]
