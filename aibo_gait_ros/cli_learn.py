@@ -44,6 +44,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--initial-gait', default='', help='gait YAML to start from')
     p.add_argument('--population', type=int, default=15)
+    p.add_argument('--restart-every', type=int, default=LearnOptions.restart_every, metavar='N',
+                   help="optimizer paper: start a new evolution run from the best gait so far "
+                        "every N generations, the paper's battery change (0 = never; "
+                        "default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     p.add_argument('--no-field', action='store_true',
@@ -64,6 +68,8 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
         if args.evaluations != LearnOptions.evaluations:
             data['evaluations'] = args.evaluations
         return LearnOptions(**data), out
+    if args.restart_every < 0:
+        raise SystemExit(f'aibo-gait learn: --restart-every must be >= 0, got {args.restart_every}')
     out = (args.out or Path('results') / time.strftime('learn-%Y%m%d-%H%M%S')).resolve()
     if (out / 'checkpoint.json').exists():
         raise SystemExit(f'aibo-gait learn: {out} holds a run already; use --resume {out}')
@@ -72,7 +78,8 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
                         realtime=args.realtime, out_dir=str(out), seed=args.seed,
                         ground_truth=not args.no_ground_truth,
                         initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '',
-                        population=args.population, field_protocol=not args.no_field)
+                        population=args.population, field_protocol=not args.no_field,
+                        restart_every=args.restart_every)
     return opts, out
 
 

@@ -15,6 +15,7 @@ clock.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,9 @@ class LearnOptions:
     population: int = 15
     field_protocol: bool = True
     handoff_delay: float = 1.0
+    #: the paper's battery change every N generations (optimizer 'paper' only; 0 = never):
+    #: a new evolution run mutated from the best so far (core.evolution.PaperSettings)
+    restart_every: int = 4
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,8 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
     specs.append(NodeSpec('evolution_manager', '', {
         'robot': opts.robot, 'optimizer': opts.optimizer, 'seed': opts.seed,
         'population_size': opts.population, 'initial_gait': opts.initial_gait,
+        **({'optimizer_options': json.dumps({'restart_every': opts.restart_every})}
+           if opts.optimizer == 'paper' and opts.restart_every > 0 else {}),
         'robots': robot_namespaces(opts.robots), 'out_dir': str(Path(opts.out_dir).resolve()),
         'resume': opts.resume, 'max_evaluations': opts.evaluations,
         'run_id': f'learn-s{opts.seed}', 'handoff_delay': opts.handoff_delay,

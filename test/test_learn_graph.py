@@ -23,7 +23,8 @@ def test_launch_file_is_installed_and_matches_learn():
     """For the default and a 3-robot real-time run, the launch file's nodes have the same
     executables, namespaces, parameters and remappings as the CLI's parameter files."""
     mod = _launch_module()
-    for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'}):
+    for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'},
+                   {'restart_every': '0'}, {'restart_every': '6'}):
         opts = mod.options_from(values)
         cli_specs = build_graph(opts)
         launch_nodes = [mod.node_kwargs(s) for s in cli_specs]
@@ -70,3 +71,16 @@ def test_realtime_graph_publishes_no_clock():
     for spec in build_graph(LearnOptions(realtime=True)):
         assert 'use_sim_time' not in spec.parameters and not spec.remappings
         assert 'clock_period' not in spec.parameters
+
+
+def test_paper_restart_every_reaches_the_manager():
+    """The battery change (restart_every) goes to the paper optimizer's settings through the
+    manager's optimizer_options; 0 and other optimizers pass none."""
+    import json
+    def manager(**kw):
+        return [s for s in build_graph(LearnOptions(**kw)) if s.executable == 'evolution_manager'][0]
+    assert json.loads(manager().parameters['optimizer_options']) == {
+        'restart_every': LearnOptions.restart_every}
+    assert json.loads(manager(restart_every=6).parameters['optimizer_options']) == {'restart_every': 6}
+    assert 'optimizer_options' not in manager(restart_every=0).parameters
+    assert 'optimizer_options' not in manager(optimizer='cmaes').parameters
