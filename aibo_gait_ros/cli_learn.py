@@ -50,8 +50,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
-    p.add_argument('--no-field', action='store_true',
-                   help='no pick-up-and-turn at the field ends (an endless carpet)')
+    field = p.add_mutually_exclusive_group()
+    field.add_argument('--field', dest='field', action='store_true', default=False,
+                       help="the paper's field protocol: the robot walks the 4.2 m field and is "
+                            "picked up (back switch pressed) and turned at each end; every "
+                            "interrupted assessment restarts, so a run takes about 1.7x as long")
+    field.add_argument('--no-field', dest='field', action='store_false',
+                       help='an endless carpet (the default)')
     p.add_argument('--no-final', action='store_true',
                    help='skip the final re-evaluation and report')
     p.add_argument('--final-repeats', type=int, default=3)
@@ -78,7 +83,7 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
                         realtime=args.realtime, out_dir=str(out), seed=args.seed,
                         ground_truth=not args.no_ground_truth,
                         initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '',
-                        population=args.population, field_protocol=not args.no_field,
+                        population=args.population, field_protocol=args.field,
                         restart_every=args.restart_every)
     return opts, out
 

@@ -51,7 +51,9 @@ class LearnOptions:
     ground_truth: bool = True
     initial_gait: str = ''
     population: int = 15
-    field_protocol: bool = True
+    #: the paper's field protocol (pick-up and turn at the 4.2 m field's ends); off by default:
+    #: an endless carpet, where no assessment is interrupted (docs/NOTES-learn.md)
+    field_protocol: bool = False
     handoff_delay: float = 1.0
     #: the paper's battery change every N generations (optimizer 'paper' only; 0 = never):
     #: a new evolution run mutated from the best so far (core.evolution.PaperSettings)

@@ -20,7 +20,7 @@ SMALL = ['--evaluations', '4', '--population', '4', '--seed', '5']
 # 23.94 s, released at 26.84 s of sim time), so its assessment is interrupted and restarted.
 # Pause and release take effect at the stamp of the back-switch edge, not when the service
 # call arrives (docs/NOTES-learn.md, "Known race").
-DETERMINISTIC = SMALL
+DETERMINISTIC = [*SMALL, '--field']
 
 
 def learn(out: Path, *extra: str, domain_id: int, timeout: float = 300.0,

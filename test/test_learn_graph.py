@@ -24,7 +24,7 @@ def test_launch_file_is_installed_and_matches_learn():
     executables, namespaces, parameters and remappings as the CLI's parameter files."""
     mod = _launch_module()
     for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'},
-                   {'restart_every': '0'}, {'restart_every': '6'}):
+                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6'}):
         opts = mod.options_from(values)
         cli_specs = build_graph(opts)
         launch_nodes = [mod.node_kwargs(s) for s in cli_specs]

@@ -111,7 +111,7 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
         out = Path(tmp) / 'run'
         cmd = [sys.executable, '-m', 'aibo_gait_ros.cli', 'learn', '--evaluations',
                str(evaluations), '--seed', str(seed), '--no-final', '--out', str(out),
-               *(() if field else ('--no-field',)), *extra_args]
+               *(('--field',) if field else ('--no-field',)), *extra_args]
         t0 = time.time()
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
