@@ -191,8 +191,9 @@ class SensorBridge(Node):
             self.pubs[topic].publish(msg)
         edge = self.switch.update(frame.back_switch)
         if edge is not None:
+            # the edge's stamp (the robot's clock), as the assessor logs it
             self.get_logger().info(f'back switch {"pressed" if edge else "released"} '
-                                   f'at {frame.stamp:.3f} s')
+                                   f'at {sim_t:.3f} s')
             self.edge_pub.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=edge))
             self.pause_queue.append(edge)
             if self.mode == 'accelerated' and self.pause_wait > 0 and self.block_since is None:
