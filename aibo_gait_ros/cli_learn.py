@@ -48,6 +48,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="optimizer paper: start a new evolution run from the best gait so far "
                         "every N generations, the paper's battery change (0 = never; "
                         "default %(default)s)")
+    p.add_argument('--executor', default=LearnOptions.executor,
+                   choices=['single_threaded', 'events'],
+                   help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
+                        "about 40 %% less CPU per frame; same-seed runs were reproduced less "
+                        "often with it on a loaded machine (default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     field = p.add_mutually_exclusive_group()
@@ -84,7 +89,7 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
                         ground_truth=not args.no_ground_truth,
                         initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '',
                         population=args.population, field_protocol=args.field,
-                        restart_every=args.restart_every)
+                        restart_every=args.restart_every, executor=args.executor)
     return opts, out
 
 

@@ -28,11 +28,12 @@ ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness
 SIM_CLOCK_NODES = ('motion_requester',)
 #: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
 REQUEST_RATE = 25.0
-#: the executor of the robot nodes of the learn graph (nodes/_common.py). ``events`` cuts
+#: the default executor of the robot nodes of the learn graph (nodes/_common.py;
+#: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` cuts
 #: their CPU by a third (2.4x -> 3.7x real time with the rest), but every sim-time margin of
 #: the hand-off (handoff_delay, the assessor's result_wait) is then less wall time, and
 #: test_learn's same-seed runs differed more often on the loaded machine (docs/NOTES-learn.md).
-EXECUTOR = {'executor': 'single_threaded'}
+EXECUTOR = 'single_threaded'
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,8 @@ class LearnOptions:
     #: the paper's battery change every N generations (optimizer 'paper' only; 0 = never):
     #: a new evolution run mutated from the best so far (core.evolution.PaperSettings)
     restart_every: int = 4
+    #: the robot nodes' rclpy executor: 'single_threaded' or 'events' (EXECUTOR above)
+    executor: str = EXECUTOR
 
 
 @dataclass(frozen=True)
@@ -103,12 +106,13 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
     accelerated = not opts.realtime
     mode = 'realtime' if opts.realtime else 'accelerated'
     specs: list[NodeSpec] = []
+    executor = {'executor': opts.executor}
     for k, ns in enumerate(robot_namespaces(opts.robots)):
         clock_topic = f'/{ns}/clock' if ns else '/clock'
         sim_clock = {'use_sim_time': True} if accelerated else {}
         remap = ((('/clock', clock_topic),) if accelerated and ns else ())
         specs.append(NodeSpec('sensor_bridge', ns, {
-            **EXECUTOR, 'robot': opts.robot, 'clock_mode': mode, 'seed': opts.seed * 1000 + k,
+            **executor, 'robot': opts.robot, 'clock_mode': mode, 'seed': opts.seed * 1000 + k,
             'field_protocol': opts.field_protocol, 'publish_ground_truth': opts.ground_truth,
             # far end of the field behind the robot: the longest walk before the first turn
             'start_pose': [-1.6, 0.3 * (k - (opts.robots - 1) / 2), 0.0],
@@ -121,16 +125,16 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
                if accelerated else {}),
         }))
         specs.append(NodeSpec('walking_engine', ns, {
-            **EXECUTOR, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
+            **executor, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
             'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
             'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
         }))
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
-        specs.append(NodeSpec('odometry_estimator', ns, {**EXECUTOR, 'robot': opts.robot,
+        specs.append(NodeSpec('odometry_estimator', ns, {**executor, 'robot': opts.robot,
                                                          'odom_rate': 10.0}))
-        specs.append(NodeSpec('fitness_assessor', ns, dict(EXECUTOR)))
+        specs.append(NodeSpec('fitness_assessor', ns, dict(executor)))
         specs.append(NodeSpec('motion_requester', ns, {
-            **EXECUTOR, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
+            **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
             'rate': REQUEST_RATE, **sim_clock,
         }, remap))
     specs.append(NodeSpec('evolution_manager', '', {

@@ -24,7 +24,7 @@ def test_launch_file_is_installed_and_matches_learn():
     executables, namespaces, parameters and remappings as the CLI's parameter files."""
     mod = _launch_module()
     for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'},
-                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6'}):
+                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6', 'executor': 'events'}):
         opts = mod.options_from(values)
         cli_specs = build_graph(opts)
         launch_nodes = [mod.node_kwargs(s) for s in cli_specs]
@@ -84,3 +84,12 @@ def test_paper_restart_every_reaches_the_manager():
     assert json.loads(manager(restart_every=6).parameters['optimizer_options']) == {'restart_every': 6}
     assert 'optimizer_options' not in manager(restart_every=0).parameters
     assert 'optimizer_options' not in manager(optimizer='cmaes').parameters
+
+
+def test_executor_option_reaches_every_robot_node():
+    """--executor events goes to the five robot nodes of every robot (the manager keeps its own)."""
+    for kind in ('single_threaded', 'events'):
+        specs = build_graph(LearnOptions(robots=2, executor=kind))
+        robot_nodes = [s for s in specs if s.executable != 'evolution_manager']
+        assert len(robot_nodes) == 10
+        assert {s.parameters['executor'] for s in robot_nodes} == {kind}
