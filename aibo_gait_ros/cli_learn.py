@@ -51,8 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--executor', default=LearnOptions.executor,
                    choices=['single_threaded', 'events'],
                    help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
-                        "about 40 %% less CPU per frame; same-seed runs were reproduced less "
-                        "often with it on a loaded machine (default %(default)s)")
+                        "about 40 %% less CPU per frame than single_threaded (default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     field = p.add_mutually_exclusive_group()

@@ -29,10 +29,12 @@ SIM_CLOCK_NODES = ('motion_requester',)
 #: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
 REQUEST_RATE = 25.0
 #: the default executor of the robot nodes of the learn graph (nodes/_common.py;
-#: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` cuts
-#: their CPU by a third (2.4x -> 3.7x real time with the rest), but every sim-time margin of
-#: the hand-off (handoff_delay, the assessor's result_wait) is then less wall time, and
-#: test_learn's same-seed runs differed more often on the loaded machine (docs/NOTES-learn.md).
+#: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` (rclpy's
+#: EventsExecutor) cuts their CPU per frame: the default 200-evaluation run took 11.5 min at
+#: 1.88x real time against 19.5 min at 1.10x, with a history.csv identical row for row. It is
+#: not the default because at start-up the faster graph can end the first window before the
+#: odometry estimator's step_odometry writer has matched the assessor's reader (test_learn,
+#: session 3: one step result of the first window lost; docs/NOTES-learn.md).
 EXECUTOR = 'single_threaded'
 
 
