@@ -143,8 +143,6 @@ def test_field_end_presses_switch_and_calls_pause(ros, start_node, settings):
     start_node('sensor_bridge', ros_args=['-p', 'start_pose:=[1.55, 0.0, 0.0]', '-p', 'seed:=3',
                                           *extra.get('sensor_bridge', [])])
     start_node('walking_engine', ros_args=extra.get('walking_engine', []))
-    start_node('motion_requester', ros_args=['-p', 'use_sim_time:=true',
-                                             *extra.get('motion_requester', [])])
     node = ros.node('field_watch')
     calls: list[bool] = []
     switch: list[bool] = []
@@ -163,6 +161,12 @@ def test_field_end_presses_switch_and_calls_pause(ros, start_node, settings):
         yaw.append(math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)))
 
     node.create_subscription(Odometry, 'ground_truth/odom', on_truth, 100)
+    # the watch's readers matched (a message of each arrived) before anything asks the robot
+    # to walk: the bridge starts 0.55 m before the field end, and on a fast accelerated clock
+    # the press came before late-matched readers saw a single frame
+    assert ros.spin_until(lambda: switch and yaw, 30.0), (len(switch), len(yaw))
+    start_node('motion_requester', ros_args=['-p', 'use_sim_time:=true',
+                                             *extra.get('motion_requester', [])])
     assert ros.spin_until(lambda: calls[-2:] == [True, False], 90.0), calls
     ros.spin_for(0.5)            # the last frames' messages
     edges = [v for i, v in enumerate(switch) if i == 0 or v != switch[i - 1]]
