@@ -10,12 +10,16 @@ from __future__ import annotations
 
 from aibo_gait_ros.graph import LearnOptions, NodeSpec, build_graph
 
+def _flag(text: str) -> bool:
+    return str(text).lower() in ('1', 'true', 'yes')
+
+
 ARGUMENTS = {                       # launch argument -> (LearnOptions field, type)
     'robot': ('robot', str), 'scenario': ('scenario', str), 'optimizer': ('optimizer', str),
     'evaluations': ('evaluations', int), 'robots': ('robots', int),
-    'realtime': ('realtime', lambda s: str(s).lower() in ('1', 'true', 'yes')),
+    'realtime': ('realtime', _flag),
     'executor': ('executor', str),
-    'field': ('field_protocol', lambda s: str(s).lower() in ('1', 'true', 'yes')),
+    'field': ('field_protocol', _flag),
     'out': ('out_dir', str), 'seed': ('seed', int), 'restart_every': ('restart_every', int),
 }
 

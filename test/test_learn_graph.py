@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
@@ -76,7 +77,6 @@ def test_realtime_graph_publishes_no_clock():
 def test_paper_restart_every_reaches_the_manager():
     """The battery change (restart_every) goes to the paper optimizer's settings through the
     manager's optimizer_options; 0 and other optimizers pass none."""
-    import json
     def manager(**kw):
         return [s for s in build_graph(LearnOptions(**kw)) if s.executable == 'evolution_manager'][0]
     assert json.loads(manager().parameters['optimizer_options']) == {

@@ -252,7 +252,6 @@ class FitnessAssessor:
         self._fall_latched = False
         self._seen = {'phase': False, 'imu': False}
         self._last_seen: dict[str, float] | None = None
-        self._ever_seen = {'phase': False, 'imu': False}
         self._out: list[FitnessResult] = []
 
     # -- inputs --------------------------------------------------------------------------------
@@ -264,7 +263,6 @@ class FitnessAssessor:
             return self._flush()
         self._phase_frontier = sample.stamp
         self._seen['phase'] = True
-        self._ever_seen['phase'] = True
         self._current_gait = sample.gait_id
         att = self._attempt
         if att is not None and att.gait_id != sample.gait_id:
@@ -312,7 +310,6 @@ class FitnessAssessor:
         if stamp <= self._imu_frontier:
             return self._flush()
         self._seen['imu'] = True
-        self._ever_seen['imu'] = True
         self._detect_fall(stamp, acc)
         self._imu_frontier = stamp
         self._imu_t.append(stamp)
@@ -363,8 +360,9 @@ class FitnessAssessor:
                 self._seen[k] = False
         att = self._attempt
         if att is not None and not self._paused:
+            delivered = self._delivered()
             silent = [k for k, t in self._last_seen.items()
-                      if self._ever_seen[k] and steady_time - t > self.config.sensor_timeout]
+                      if delivered[k] and steady_time - t > self.config.sensor_timeout]
             if silent:
                 self._fault(att, SENSOR_TIMEOUT, self._phase_frontier)
         self._check()
@@ -373,7 +371,11 @@ class FitnessAssessor:
     @property
     def never_seen(self) -> list[str]:
         """The input streams ('phase', 'imu') that have not delivered a single sample yet."""
-        return [k for k, v in self._ever_seen.items() if not v]
+        return [k for k, v in self._delivered().items() if not v]
+
+    def _delivered(self) -> dict[str, bool]:
+        # a stream has delivered once its frontier moved (the frontiers are never reset)
+        return {'phase': self._phase_frontier > -math.inf, 'imu': self._imu_frontier > -math.inf}
 
     @property
     def paused(self) -> bool:
