@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from aibo_gait_ros.core.requests import SCENARIOS
-from aibo_gait_ros.graph import LearnOptions, build_graph, robot_namespaces
+from aibo_gait_ros.graph import EXECUTORS, LearnOptions, build_graph, robot_namespaces
 from aibo_gait_ros.report import read_history, told
 from aibo_gait_ros.supervisor import Supervisor, SupervisorError
 
@@ -49,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "every N generations, the paper's battery change (0 = never; "
                         "default %(default)s)")
     p.add_argument('--executor', default=LearnOptions.executor,
-                   choices=['single_threaded', 'events'],
+                   choices=list(EXECUTORS),
                    help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
                         "about 40 %% less CPU per frame than single_threaded (default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
@@ -76,20 +76,26 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
         data.update(resume=True, out_dir=str(out))
         if args.evaluations != LearnOptions.evaluations:
             data['evaluations'] = args.evaluations
-        return LearnOptions(**data), out
-    if args.restart_every < 0:
-        raise SystemExit(f'aibo-gait learn: --restart-every must be >= 0, got {args.restart_every}')
+        return _checked(LearnOptions, data), out
     out = (args.out or Path('results') / time.strftime('learn-%Y%m%d-%H%M%S')).resolve()
     if (out / 'checkpoint.json').exists():
         raise SystemExit(f'aibo-gait learn: {out} holds a run already; use --resume {out}')
-    opts = LearnOptions(robot=args.robot, scenario=args.scenario, optimizer=args.optimizer,
+    opts = _checked(LearnOptions, dict(robot=args.robot, scenario=args.scenario, optimizer=args.optimizer,
                         evaluations=args.evaluations, robots=args.robots,
                         realtime=args.realtime, out_dir=str(out), seed=args.seed,
                         ground_truth=not args.no_ground_truth,
                         initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '',
                         population=args.population, field_protocol=args.field,
-                        restart_every=args.restart_every, executor=args.executor)
+                        restart_every=args.restart_every, executor=args.executor))
     return opts, out
+
+
+def _checked(cls, kw: dict):
+    """``cls(**kw)``; a value it refuses ends ``aibo-gait learn`` with its one-line reason."""
+    try:
+        return cls(**kw)
+    except ValueError as exc:
+        raise SystemExit(f'aibo-gait learn: {exc}') from None
 
 
 def evaluations_done(rows: list[dict[str, str]]) -> int:

@@ -31,11 +31,11 @@ REQUEST_RATE = 25.0
 #: the default executor of the robot nodes of the learn graph (nodes/_common.py;
 #: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` (rclpy's
 #: EventsExecutor) cuts their CPU per frame: the default 200-evaluation run took 11.5 min at
-#: 1.88x real time against 19.5 min at 1.10x, with a history.csv identical row for row. It is
-#: not the default because at start-up the faster graph can end the first window before the
-#: odometry estimator's step_odometry writer has matched the assessor's reader (test_learn,
-#: session 3: one step result of the first window lost; docs/NOTES-learn.md).
-EXECUTOR = 'single_threaded'
+#: 1.88x real time against 19.5 min at 1.10x with ``single_threaded``, with a history.csv
+#: identical row for row (session 3). Its faster start once lost a first-window step result
+#: to a late-matched link; the start-up gate (``wait_for_readers`` below) closes that race.
+EXECUTOR = 'events'
+EXECUTORS = ('single_threaded', 'events')
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,15 @@ class LearnOptions:
     restart_every: int = 4
     #: the robot nodes' rclpy executor: 'single_threaded' or 'events' (EXECUTOR above)
     executor: str = EXECUTOR
+
+    def __post_init__(self) -> None:
+        # the CLI and launch/learn.launch.py both build their options here
+        if self.restart_every < 0:
+            raise ValueError(f'restart_every must be >= 0 (0 = never), got {self.restart_every}')
+        if self.executor not in EXECUTORS:
+            raise ValueError(f'executor must be one of {EXECUTORS}, got {self.executor!r}')
+        if self.evaluations < 1:
+            raise ValueError(f'evaluations must be >= 1, got {self.evaluations}')
 
 
 @dataclass(frozen=True)
@@ -130,11 +139,20 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             **executor, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
             'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
             'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
+            # the start-up gate (nodes/_common.StartGate): sim time starts once the odometry
+            # estimator and the assessor, connected, subscribe to step_phase
+            **({'wait_for_readers': 2} if accelerated else {}),
         }))
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
-        specs.append(NodeSpec('odometry_estimator', ns, {**executor, 'robot': opts.robot,
-                                                         'odom_rate': 10.0}))
-        specs.append(NodeSpec('fitness_assessor', ns, dict(executor)))
+        specs.append(NodeSpec('odometry_estimator', ns, {
+            **executor, 'robot': opts.robot, 'odom_rate': 10.0,
+            'wait_for_readers': 1,     # the assessor
+        }))
+        specs.append(NodeSpec('fitness_assessor', ns, {
+            **executor,
+            # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
+            'wait_for_readers': 2 if accelerated else 1,
+        }))
         specs.append(NodeSpec('motion_requester', ns, {
             **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
             'rate': REQUEST_RATE, **sim_clock,

@@ -68,3 +68,13 @@ def test_report_of_a_folder_without_history_is_refused(tmp_path):
     """report DIR on a folder that is not a learn results folder: exit 2 with the reason."""
     r = run('report', str(tmp_path))
     assert r.returncode == 2 and 'not a learn results folder' in r.stderr
+
+
+def test_learn_refuses_a_negative_restart_every_before_starting_anything(tmp_path):
+    """learn --restart-every -1: a one-line reason from LearnOptions, no results folder."""
+    out = tmp_path / 'run'
+    r = run('learn', '--restart-every', '-1', '--out', str(out))
+    assert r.returncode == 1, r.stderr
+    err = [li for li in r.stderr.splitlines() if li.strip()]
+    assert err == ['aibo-gait learn: restart_every must be >= 0 (0 = never), got -1']
+    assert not out.exists()

@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 from aibo_gait_ros.graph import SIM_CLOCK_NODES, LearnOptions, build_graph, robot_namespaces
@@ -93,3 +94,31 @@ def test_executor_option_reaches_every_robot_node():
         robot_nodes = [s for s in specs if s.executable != 'evolution_manager']
         assert len(robot_nodes) == 10
         assert {s.parameters['executor'] for s in robot_nodes} == {kind}
+
+
+def test_start_gate_parameters_match_the_graph():
+    """The start-up gate (nodes/_common.StartGate) counts the readers this graph has: the
+    engine waits for two step_phase readers (the odometry estimator and the assessor), the
+    odometry estimator for one step_odometry reader (the assessor), the assessor for its
+    fitness readers (the manager, and in accelerated mode the engine, which holds for the
+    next gait). Counted from the subscriptions each node creates (nodes/*.py)."""
+    for realtime in (False, True):
+        specs = build_graph(LearnOptions(robots=2, realtime=realtime))
+        for ns in ('robot1', 'robot2'):
+            mine = {s.executable: s.parameters for s in specs if s.namespace == ns}
+            engine_readers = mine['walking_engine'].get('wait_for_readers', 0)
+            assert engine_readers == (0 if realtime else 2)       # realtime: no lock-step
+            assert mine['odometry_estimator']['wait_for_readers'] == 1
+            holds = mine['walking_engine']['hold_for_next_gait']
+            assert mine['fitness_assessor']['wait_for_readers'] == 1 + int(holds)
+
+
+def test_bad_options_are_refused_for_cli_and_launch_alike():
+    """LearnOptions refuses what neither front end may pass: a negative restart_every (the
+    launch file used to pass it through as 'never'), an unknown executor, no evaluations."""
+    mod = _launch_module()
+    for values, text in (({'restart_every': '-1'}, 'restart_every must be >= 0'),
+                         ({'executor': 'multi'}, 'executor must be one of'),
+                         ({'evaluations': '0'}, 'evaluations must be >= 1')):
+        with pytest.raises(ValueError, match=text):
+            mod.options_from(values)

@@ -17,9 +17,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.graph import EXECUTORS
 
 
-EXECUTORS = ('single_threaded', 'events')
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
@@ -69,6 +69,58 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+class StartGate:
+    """A start-up gate: calls ``on_open`` once every named condition holds, then never again.
+
+    Volatile DDS links that match late lose whatever was published before the match. In the
+    learn graph's accelerated mode a fast start can end the first assessment window before a
+    link is up (session 3: a first-window step result lost when ``step_odometry`` matched
+    late). So the graph opens in order: the odometry estimator and the fitness assessor
+    subscribe to ``step_phase`` only once their other inputs have delivered and their outputs
+    have their readers, and the walking engine answers no frame — sim time does not start —
+    until its ``step_phase`` writer has matched both. Conditions are polled on the steady
+    clock; unmet ones are named in a warning every ``warn_every`` s.
+    """
+
+    def __init__(self, node: Node, conditions: dict[str, Callable[[], bool]],
+                 on_open: Callable[[], None] | None = None, *, period: float = 0.01,
+                 warn_every: float = 5.0) -> None:
+        from rclpy.clock import Clock, ClockType
+        self._node = node
+        self._conditions = dict(conditions)
+        self._on_open = on_open
+        self._clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self._since = self._now()
+        self._warned = self._since
+        self._warn_every = warn_every
+        self.is_open = False
+        self._timer = node.create_timer(period, self._check, clock=self._clock)
+
+    def _now(self) -> float:
+        return self._clock.now().nanoseconds * 1e-9
+
+    def waiting_for(self) -> list[str]:
+        """The names of the conditions that do not hold yet."""
+        return [name for name, holds in self._conditions.items() if not holds()]
+
+    def _check(self) -> None:
+        if self.is_open:
+            return
+        missing = self.waiting_for()
+        now = self._now()
+        if missing:
+            if now - self._warned >= self._warn_every:
+                self._warned = now
+                self._node.get_logger().warning(
+                    f'start-up gate: waiting {now - self._since:.1f} s for {", ".join(missing)}')
+            return
+        self.is_open = True
+        self._timer.cancel()
+        self._node.get_logger().info(f'start-up gate open after {now - self._since:.2f} s')
+        if self._on_open is not None:
+            self._on_open()
 
 
 def reliable_qos(depth: int):

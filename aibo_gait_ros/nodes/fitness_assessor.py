@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import sys
 from collections import deque
+from functools import partial
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -18,7 +19,7 @@ from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import EXECUTORS, reliable_qos, run_node
+from aibo_gait_ros.nodes._common import EXECUTORS, StartGate, reliable_qos, run_node
 
 
 class FitnessAssessorNode(Node):
@@ -56,6 +57,10 @@ class FitnessAssessorNode(Node):
             callback): there a call is answered at once, at its edge's stamp if it came first.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
             under heavy load 250 lost step_phase samples).
+        wait_for_readers (int, 0): > 0: subscribe to ``step_phase`` only once ``fitness`` has
+            this many matched readers and an ``imu`` sample has arrived (the learn graph's
+            start-up gate, ``_common.StartGate``: the engine answers no frame until its
+            step_phase writer has matched this node).
 
     Subscribes:
         step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
@@ -104,8 +109,17 @@ class FitnessAssessorNode(Node):
         qos = reliable_qos(depth)
         self._pub = self.create_publisher(FitnessReport, 'fitness', reliable_qos(50))
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
-        self.create_subscription(StepPhase, 'step_phase', self._on_phase, qos)
         self.create_subscription(Imu, 'imu', self._on_imu, qos)
+        self._imu_delivered = False
+        readers = int(p('wait_for_readers', 0).value)
+        subscribe_phase = partial(self.create_subscription, StepPhase, 'step_phase',
+                                  self._on_phase, qos)
+        if readers > 0:
+            StartGate(self, {f'{readers} fitness readers':
+                             lambda: self._pub.get_subscription_count() >= readers,
+                             'an imu sample': lambda: self._imu_delivered}, subscribe_phase)
+        else:
+            subscribe_phase()
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
@@ -145,6 +159,7 @@ class FitnessAssessorNode(Node):
         self._report(self._assessor.on_step(msg_to_step_result(msg)))
 
     def _on_imu(self, msg: Imu) -> None:
+        self._imu_delivered = True
         try:
             stamp, a = imu_to_acceleration(msg)
         except InputMessageError as exc:

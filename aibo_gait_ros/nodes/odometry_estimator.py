@@ -4,6 +4,7 @@ from __future__ import annotations
 import re
 import sys
 import time
+from functools import partial
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -20,7 +21,7 @@ from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstim
 from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import reliable_qos, run_node
+from aibo_gait_ros.nodes._common import StartGate, reliable_qos, run_node
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
 
@@ -69,6 +70,10 @@ class OdometryEstimatorNode(Node):
             step's twist; each step's measurement replaces that prediction.
         frame_id (str, 'odom'), child_frame_id (str, 'base_link'): REP-105 frames of ``odom``.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of 8 ms frames).
+        wait_for_readers (int, 0): > 0: subscribe to ``step_phase`` only once ``step_odometry``
+            has this many matched readers and a ``joint_states`` and a ``foot_contacts``
+            message have arrived (the learn graph's start-up gate, ``_common.StartGate``: the
+            engine answers no frame until its step_phase writer has matched this node).
 
     Subscribes:
         joint_states (sensor_msgs/JointState): measured angles, rad, names ``<leg>_<joint>``.
@@ -138,7 +143,18 @@ class OdometryEstimatorNode(Node):
         self._pub_odom = self.create_publisher(Odometry, 'odom', 10)
         self.create_subscription(JointState, 'joint_states', self._on_joints, qos)
         self.create_subscription(FootContacts, 'foot_contacts', self._on_contacts, qos)
-        self.create_subscription(StepPhase, 'step_phase', self._on_phase, qos)
+        self._delivered = {'joint_states': False, 'foot_contacts': False}
+        readers = int(p('wait_for_readers', 0).value)
+        subscribe_phase = partial(self.create_subscription, StepPhase, 'step_phase',
+                                  self._on_phase, qos)
+        if readers > 0:
+            StartGate(self, {f'{readers} step_odometry readers':
+                             lambda: self._pub_step.get_subscription_count() >= readers,
+                             'a joint_states frame': lambda: self._delivered['joint_states'],
+                             'a foot_contacts frame': lambda: self._delivered['foot_contacts']},
+                      subscribe_phase)
+        else:
+            subscribe_phase()
         self.get_logger().info(
             f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {segmentation}, '
             f'odom from {self._config.odom_source}')
@@ -146,6 +162,7 @@ class OdometryEstimatorNode(Node):
     # -- callbacks -----------------------------------------------------------------------------
 
     def _on_joints(self, msg: JointState) -> None:
+        self._delivered['joint_states'] = True
         stamp = stamp_to_float(msg.header.stamp)
         try:
             left, right = self._feet.positions(
@@ -157,6 +174,7 @@ class OdometryEstimatorNode(Node):
         self._maybe_odom(stamp)
 
     def _on_contacts(self, msg: FootContacts) -> None:
+        self._delivered['foot_contacts'] = True
         stamp = stamp_to_float(msg.header.stamp)
         try:
             cl, cr = foot_contacts_to_bools(msg, self._legs)

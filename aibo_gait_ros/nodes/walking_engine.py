@@ -17,7 +17,7 @@ from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, load_robot
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import FitnessReport, GaitParameters, StepPhase
-from aibo_gait_ros.nodes._common import reliable_qos, run_node
+from aibo_gait_ros.nodes._common import StartGate, reliable_qos, run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -55,6 +55,10 @@ class WalkingEngineNode(Node):
             ``handoff_delay`` until the next gait has arrived (sim time waits for the
             evolution manager), at most ``hold_timeout`` s on the steady clock.
         handoff_delay (float, 1.0): s of sim time, the evolution manager's value.
+        wait_for_readers (int, 0): accelerated mode: answer no frame until the ``step_phase``
+            writer has matched this many readers (the learn graph: 2, the odometry estimator
+            and the fitness assessor, which subscribe to it last: ``_common.StartGate``), so
+            that sim time starts only once the graph is connected.
         hold_timeout (float, 4.0): s (steady) after which a hold gives up and walks on.
 
     Publishes:
@@ -105,6 +109,10 @@ class WalkingEngineNode(Node):
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
+        readers = int(p('wait_for_readers', 0).value)
+        self.gate = (StartGate(self, {f'{readers} step_phase readers':
+                                      lambda: self.phase_pub.get_subscription_count() >= readers})
+                     if readers > 0 and self.mode == 'accelerated' else None)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, 10)
         self.create_subscription(GaitParameters, 'gait_parameters', self._on_gait,
                                  gait_parameters_qos())
@@ -188,7 +196,7 @@ class WalkingEngineNode(Node):
 
     def _on_frame(self, msg: JointState) -> None:
         # Lock-step: the answer to frame t carries stamp t (DESIGN.md §2).
-        if self.wait_gait or self.wait_cmd:
+        if self.wait_gait or self.wait_cmd or (self.gate is not None and not self.gate.is_open):
             return
         if self.hold_at is not None:
             ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import JointState
 
@@ -11,45 +10,10 @@ from aibo_gait_ros.conversions import gait_to_msg
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import JOINT_NAMES
 from aibo_gait_ros.core.schema import load_gait
-from aibo_gait_ros.msg import GaitParameters, StepPhase
+from aibo_gait_ros.msg import GaitParameters
 from aibo_gait_ros.nodes.walking_engine import gait_parameters_qos
 
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-class FakeFrames:
-    """Publishes joint_states frames 8 ms apart, each only after the previous was answered."""
-
-    def __init__(self, ros):
-        self.node = ros.node('frames')
-        self.pub = self.node.create_publisher(JointState, 'joint_states', 10)
-        self.commands: list[JointState] = []
-        self.phases: list[StepPhase] = []
-        self.node.create_subscription(JointState, 'joint_commands', self._on_cmd, 50)
-        self.node.create_subscription(StepPhase, 'step_phase', self.phases.append, 50)
-        self.t_ns = 0
-        self.node.create_timer(0.05, self._kick)      # until the engine is up
-
-    def _send(self) -> None:
-        self.pub.publish(JointState(header=self._hdr(), name=list(JOINT_NAMES),
-                                    position=[0.0] * 12))
-
-    def _hdr(self):
-        from std_msgs.msg import Header
-        return Header(stamp=Time(sec=self.t_ns // 10**9, nanosec=self.t_ns % 10**9))
-
-    def _kick(self) -> None:
-        if not self.commands:
-            self._send()
-
-    def _on_cmd(self, msg: JointState) -> None:
-        if _ns(msg.header.stamp) != self.t_ns:
-            return
-        self.commands.append(msg)
-        self.t_ns += 8_000_000
-        self._send()
+from fake_frames import FakeFrames, stamp_ns
 
 
 def test_answers_each_frame_with_its_stamp(ros, start_node):
@@ -57,13 +21,13 @@ def test_answers_each_frame_with_its_stamp(ros, start_node):
     engine = start_node('walking_engine')
     f = FakeFrames(ros)
     assert ros.spin_until(lambda: len(f.commands) >= 100, 30.0), engine.output()
-    stamps = [_ns(c.header.stamp) for c in f.commands]
+    stamps = [stamp_ns(c.header.stamp) for c in f.commands]
     assert stamps == sorted(set(stamps))
     assert all(b - a == 8_000_000 for a, b in zip(stamps, stamps[1:]))
     assert list(f.commands[-1].name) == list(JOINT_NAMES)
     assert all(math.isfinite(v) for c in f.commands for v in c.position)
     ros.spin_for(0.2)
-    phase_stamps = {_ns(p.header.stamp) for p in f.phases}
+    phase_stamps = {stamp_ns(p.header.stamp) for p in f.phases}
     assert set(stamps[:-1]) <= phase_stamps
     assert f.phases[0].gait_id == 'ers7_initial'      # the default gait file's stem
 

@@ -1,0 +1,95 @@
+"""The learn graph's start-up gate (nodes/_common.StartGate) over real DDS.
+
+The walking engine with ``wait_for_readers:=2`` answers no frame until its ``step_phase``
+writer has matched two readers; the odometry estimator and the fitness assessor with
+``wait_for_readers`` subscribe to ``step_phase`` only once their other inputs have delivered
+and their own output has its readers. So the engine's first answer — the start of sim time in
+the learn graph — proves every link of the graph is up (session 3 lost a first-window step
+result to a late-matched ``step_odometry`` link).
+"""
+from __future__ import annotations
+
+import re
+
+import pytest
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Header
+
+from aibo_gait_ros.core.robot import LEGS
+from aibo_gait_ros.msg import FitnessReport, FootContacts
+
+from fake_frames import FakeFrames
+
+
+class SensorStreams:
+    """foot_contacts and imu at 50 Hz, switched on one at a time by the test."""
+
+    def __init__(self, ros):
+        self.node = ros.node('sensors')
+        self.contacts = self.node.create_publisher(FootContacts, 'foot_contacts', 10)
+        self.imu = self.node.create_publisher(Imu, 'imu', 10)
+        self.on: set[str] = set()
+        self.node.create_timer(0.02, self._tick)
+
+    def _tick(self) -> None:
+        header = Header(stamp=Time(sec=1))
+        if 'contacts' in self.on:
+            self.contacts.publish(FootContacts(header=header, names=list(LEGS),
+                                               contact=[False, False, True, True]))
+        if 'imu' in self.on:
+            msg = Imu(header=header)
+            msg.linear_acceleration.z = 9.81
+            self.imu.publish(msg)
+
+
+def _opened(proc) -> bool:
+    return 'start-up gate open' in proc.output()
+
+
+@pytest.mark.parametrize('executor', ['single_threaded', 'events'])
+def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, executor):
+    """Each gate stays shut while one of its conditions is missing (no foot_contacts, no imu,
+    no fitness reader) and opens once it is there; the engine answers its first frame only
+    after both gated nodes have opened and subscribed to step_phase.
+
+    The test's 'engine waited for the gate' bound (5.5 s) is the sum of the spin_for waits
+    below, all made while the engine had fewer than three step_phase readers."""
+    ex = ['-p', f'executor:={executor}']
+    # three step_phase readers: the test's FakeFrames, the odometry estimator, the assessor
+    engine = start_node('walking_engine', ros_args=[*ex, '-p', 'wait_for_readers:=3'])
+    frames = FakeFrames(ros)
+    sensors = SensorStreams(ros)
+    assert ros.spin_until(lambda: 'gait ers7_initial' in engine.output(), 30.0), engine.output()
+    ros.spin_for(1.5)
+    assert frames.commands == [], 'the engine answered with one step_phase reader'
+
+    # the test is the assessor's one fitness reader; the odometry estimator has its reader
+    # (the assessor) as soon as both run
+    odometry = start_node('odometry_estimator', ros_args=[*ex, '-p', 'wait_for_readers:=1'])
+    assessor = start_node('fitness_assessor', ros_args=[*ex, '-p', 'wait_for_readers:=1'])
+    assert ros.spin_until(lambda: '[INFO]' in odometry.output()
+                          and '[INFO]' in assessor.output(), 30.0)
+    ros.spin_for(2.0)
+    # joint_states flow (FakeFrames kicks every 50 ms), but no foot_contacts, no imu and
+    # no fitness reader yet: both gates shut, so the engine still waits
+    assert not _opened(odometry) and not _opened(assessor)
+    assert frames.commands == []
+
+    sensors.on.add('contacts')
+    assert ros.spin_until(lambda: _opened(odometry), 20.0), odometry.output()
+    ros.spin_for(1.0)
+    assert frames.commands == [], 'the engine answered with two step_phase readers'
+
+    sensors.on.add('imu')
+    ros.spin_for(1.0)
+    assert not _opened(assessor), 'the assessor opened without a fitness reader'
+    ros.node('fitness_listener').create_subscription(FitnessReport, 'fitness', lambda m: None,
+                                                     10)
+    assert ros.spin_until(lambda: _opened(assessor), 20.0), assessor.output()
+    assert ros.spin_until(lambda: len(frames.commands) >= 50, 30.0), engine.output()
+    assert _opened(engine)
+    # the gate's log line says how long it waited: at least the 1.5 + 2 + 1 + 1 s above
+    waited = float(re.search(r'start-up gate open after ([0-9.]+) s', engine.output())[1])
+    assert waited >= 5.5, engine.output()
+    assert engine.alive() and odometry.alive() and assessor.alive()
