@@ -22,6 +22,8 @@ from typing import Any
 
 import yaml
 
+from aibo_gait_ros.core.bridge import START_TIME
+
 ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
                'motion_requester')
 #: the robot nodes that read their node clock in accelerated mode (use_sim_time)
@@ -142,6 +144,10 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             # the start-up gate (nodes/_common.StartGate): sim time starts once the odometry
             # estimator and the assessor, connected, subscribe to step_phase
             **({'wait_for_readers': 2} if accelerated else {}),
+            # the gait's clock starts when the bridge restarts the robot, not when the bridge
+            # received the first answer (a command in flight for 0.17 s had let the engine
+            # step 11 free-run frames ahead: the first window 88 ms late, test_learn)
+            **({'start_time': START_TIME} if accelerated else {}),
         }))
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
         specs.append(NodeSpec('odometry_estimator', ns, {

@@ -12,6 +12,10 @@ from typing import Any, Mapping
 
 from aibo_gait_ros.core.errors import BackendError
 
+#: s of sim time at which the sensor bridge (re)starts the robot on the first command in
+#: accelerated mode; the walking engine's ``start_time`` in the learn graph
+START_TIME = 10.0
+
 
 def stamp_ns(t: float) -> int:
     """Seconds -> integer nanoseconds, the unit stamps are compared in."""

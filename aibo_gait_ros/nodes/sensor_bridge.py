@@ -16,7 +16,7 @@ from nav_msgs.msg import Odometry
 
 from aibo_gait_ros.conversions import FrameMessages, float_to_stamp
 from aibo_gait_ros.core.backend import create_backend
-from aibo_gait_ros.core.bridge import (EdgeDetector, LockStep, SimBridgeOptions,
+from aibo_gait_ros.core.bridge import (START_TIME, EdgeDetector, LockStep, SimBridgeOptions,
                                        sim_backend_kwargs)
 from aibo_gait_ros.core.errors import BackendError
 from aibo_gait_ros.core.joints import JointCommandError, validate_command
@@ -25,8 +25,6 @@ from aibo_gait_ros.msg import BackSwitchEdge, FootContacts
 from aibo_gait_ros.nodes._common import reliable_qos, run_node
 
 CLOCK_MODES = ('accelerated', 'realtime')
-#: s of sim time at which the robot (re)starts on the first command in accelerated mode
-START_TIME = 10.0
 
 
 class SensorBridge(Node):

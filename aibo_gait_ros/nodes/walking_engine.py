@@ -1,6 +1,7 @@
 """The walking engine node: gait parameters and requested motion in, joint targets out."""
 from __future__ import annotations
 
+import copy
 import sys
 from pathlib import Path
 
@@ -55,6 +56,12 @@ class WalkingEngineNode(Node):
             ``handoff_delay`` until the next gait has arrived (sim time waits for the
             evolution manager), at most ``hold_timeout`` s on the steady clock.
         handoff_delay (float, 1.0): s of sim time, the evolution manager's value.
+        start_time (float, 0.0): accelerated mode: frames stamped before this sim time (s) are
+            answered with the first frame's joint targets without advancing the gait or
+            publishing step_phase. The learn graph's bridge restarts the robot on the first
+            command with its clock at this time (core.bridge.START_TIME); the free-run frames
+            it publishes until that command arrives are answered, but the gait's clock starts
+            at the restart, however long the command took to arrive.
         wait_for_readers (int, 0): accelerated mode: answer no frame until the ``step_phase``
             writer has matched this many readers (the learn graph: 2, the odometry estimator
             and the fitness assessor, which subscribe to it last: ``_common.StartGate``), so
@@ -109,6 +116,7 @@ class WalkingEngineNode(Node):
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
+        self.start_ns = int(round(float(p('start_time', 0.0).value) * 1e9))
         readers = int(p('wait_for_readers', 0).value)
         self.gate = (StartGate(self, {f'{readers} step_phase readers':
                                       lambda: self.phase_pub.get_subscription_count() >= readers})
@@ -198,13 +206,26 @@ class WalkingEngineNode(Node):
         # Lock-step: the answer to frame t carries stamp t (DESIGN.md §2).
         if self.wait_gait or self.wait_cmd or (self.gate is not None and not self.gate.is_open):
             return
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if ns < self.start_ns:
+            self._answer_before_start(msg.header.stamp, ns)
+            return
         if self.hold_at is not None:
-            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             if ns >= self.hold_at:
                 self.held_frame = msg
                 self.held_since = self.steady.now().nanoseconds * 1e-9
                 return
         self._step(msg.header.stamp)
+
+    def _answer_before_start(self, stamp, now_ns: int) -> None:
+        """The first frame's targets (on a copy of the engine: its gait clock has not started)."""
+        first = copy.deepcopy(self.engine)
+        for not_before, gait in self.pending:
+            if not_before <= self.start_ns:
+                first.set_gait(gait)
+        out = first.step()
+        self.last_frame_ns = now_ns
+        self.cmd_pub.publish(joint_command_msg(out.joint_targets, JOINT_NAMES, stamp=stamp))
 
     def _on_timer(self) -> None:
         self._step(float_to_stamp(self.get_clock().now().nanoseconds * 1e-9))

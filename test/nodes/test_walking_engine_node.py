@@ -67,3 +67,23 @@ def test_realtime_mode_publishes_on_its_own_timer(ros, start_node):
     ros.spin_for(1.0)
     # 125 Hz nominal; a loaded 2-core machine may skip periods, so only the order of magnitude.
     assert 20 <= len(got) - n0 <= 250
+
+
+def test_frames_before_start_time_do_not_advance_the_gait(ros, start_node):
+    """start_time:=0.4: the 50 frames stamped before 0.4 s are answered with one and the same
+    command (the first frame's targets) and no step_phase; the gait's clock starts at the
+    first frame at 0.4 s: step 0 from its first frame, and the same targets again there."""
+    engine = start_node('walking_engine', ros_args=['-p', 'start_time:=0.4'])
+    f = FakeFrames(ros)
+    assert ros.spin_until(lambda: len(f.commands) >= 100, 30.0), engine.output()
+    ros.spin_for(0.2)
+    before = [c for c in f.commands if stamp_ns(c.header.stamp) < 400_000_000]
+    assert len(before) == 50                          # 0, 8, ..., 392 ms
+    assert all(list(c.position) == list(before[0].position) for c in before)
+    first = next(c for c in f.commands if stamp_ns(c.header.stamp) == 400_000_000)
+    assert list(first.position) == list(before[0].position)
+    assert min(stamp_ns(p.header.stamp) for p in f.phases) == 400_000_000
+    p0 = min(f.phases, key=lambda p: stamp_ns(p.header.stamp))
+    assert p0.step_index == 0 and p0.step_start
+    later = [c for c in f.commands if stamp_ns(c.header.stamp) > 400_000_000]
+    assert any(list(c.position) != list(first.position) for c in later)   # it walks on
