@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+from functools import partial
 from typing import Callable, Sequence
 
 import rclpy
@@ -121,6 +122,19 @@ class StartGate:
         self._node.get_logger().info(f'start-up gate open after {now - self._since:.2f} s')
         if self._on_open is not None:
             self._on_open()
+
+
+def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *, writer,
+                             readers: int, delivered: dict[str, Callable[[], bool]]) -> None:
+    """Subscribe to ``topic`` now (``readers`` <= 0), or through a :class:`StartGate` once the
+    node's ``writer`` has ``readers`` matched readers and every input named in ``delivered``
+    has delivered a message (the learn graph's start-up order)."""
+    subscribe = partial(node.create_subscription, msg_type, topic, callback, qos)
+    if readers <= 0:
+        subscribe()
+        return
+    StartGate(node, {f'{readers} {writer.topic_name} readers':
+                     lambda: writer.get_subscription_count() >= readers, **delivered}, subscribe)
 
 
 def reliable_qos(depth: int):

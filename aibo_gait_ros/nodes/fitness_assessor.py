@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 import sys
 from collections import deque
-from functools import partial
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -19,7 +18,8 @@ from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import EXECUTORS, StartGate, reliable_qos, run_node
+from aibo_gait_ros.nodes._common import (EXECUTORS, reliable_qos, run_node,
+                                         subscribe_when_connected)
 
 
 class FitnessAssessorNode(Node):
@@ -111,15 +111,9 @@ class FitnessAssessorNode(Node):
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
         self.create_subscription(Imu, 'imu', self._on_imu, qos)
         self._imu_delivered = False
-        readers = int(p('wait_for_readers', 0).value)
-        subscribe_phase = partial(self.create_subscription, StepPhase, 'step_phase',
-                                  self._on_phase, qos)
-        if readers > 0:
-            StartGate(self, {f'{readers} fitness readers':
-                             lambda: self._pub.get_subscription_count() >= readers,
-                             'an imu sample': lambda: self._imu_delivered}, subscribe_phase)
-        else:
-            subscribe_phase()
+        subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
+                                 writer=self._pub, readers=int(p('wait_for_readers', 0).value),
+                                 delivered={'an imu sample': lambda: self._imu_delivered})
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge

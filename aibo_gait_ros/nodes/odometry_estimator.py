@@ -21,7 +21,7 @@ from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstim
 from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import StartGate, reliable_qos, run_node
+from aibo_gait_ros.nodes._common import reliable_qos, run_node, subscribe_when_connected
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
 
@@ -141,20 +141,14 @@ class OdometryEstimatorNode(Node):
         qos = reliable_qos(depth)
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', 10)
+        self._delivered = {'joint_states': False, 'foot_contacts': False}
         self.create_subscription(JointState, 'joint_states', self._on_joints, qos)
         self.create_subscription(FootContacts, 'foot_contacts', self._on_contacts, qos)
-        self._delivered = {'joint_states': False, 'foot_contacts': False}
-        readers = int(p('wait_for_readers', 0).value)
-        subscribe_phase = partial(self.create_subscription, StepPhase, 'step_phase',
-                                  self._on_phase, qos)
-        if readers > 0:
-            StartGate(self, {f'{readers} step_odometry readers':
-                             lambda: self._pub_step.get_subscription_count() >= readers,
-                             'a joint_states frame': lambda: self._delivered['joint_states'],
-                             'a foot_contacts frame': lambda: self._delivered['foot_contacts']},
-                      subscribe_phase)
-        else:
-            subscribe_phase()
+        subscribe_when_connected(
+            self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
+            readers=int(p('wait_for_readers', 0).value),
+            delivered={f'a {topic} message': partial(self._delivered.get, topic)
+                       for topic in self._delivered})
         self.get_logger().info(
             f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {segmentation}, '
             f'odom from {self._config.odom_source}')
