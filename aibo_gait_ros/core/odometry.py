@@ -157,6 +157,9 @@ class StanceStats:
     contact_time: float         # s, sum of the frame intervals with g_t ∧ g_{t−1}
     mean_position: np.ndarray   # (2,) time-averaged position while on the ground, m (NaN if none)
     switches: int               # contact changes between successive frames
+    #: (2,) m/s, least-squares slope of position over time within the contact runs (one
+    #: slope, an intercept per run); offset / contact_time if no run has 2 frames
+    velocity: np.ndarray = field(default_factory=lambda: np.full(2, math.nan))
 
 
 def stance_stats(stamps: np.ndarray | Sequence[float],
@@ -177,9 +180,32 @@ def stance_stats(stamps: np.ndarray | Sequence[float],
     if tau > 0.0:
         mid = 0.5 * (p[1:] + p[:-1])[m]
         mean = (mid * dt[:, None]).sum(axis=0) / tau
+        velocity = _run_slope(t, p, c)
+        if not np.all(np.isfinite(velocity)):
+            velocity = offset / tau
     else:
-        mean = np.full(2, math.nan)
-    return StanceStats(offset, tau, mean, int(np.count_nonzero(c[1:] != c[:-1])))
+        mean = velocity = np.full(2, math.nan)
+    return StanceStats(offset, tau, mean, int(np.count_nonzero(c[1:] != c[:-1])), velocity)
+
+
+def _run_slope(t: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """One least-squares velocity for positions ``p`` (T, 2) over the contact runs of ``c``,
+    each run with its own intercept (pooled within-run regression); NaN without a 2-frame run.
+
+    For a foot moving at constant velocity it equals the runs' displacement over their time;
+    with per-frame encoder noise σ its variance is 12σ²/(n³Δt²) for a run of n frames, against
+    2σ²/(n²Δt²) for the end-to-end difference: a 20-frame stance run gives 0.55× the error."""
+    edges = np.flatnonzero(np.diff(c.astype(np.int8))) + 1
+    starts = np.concatenate(([0], edges))
+    ends = np.concatenate((edges, [len(c)]))
+    sxy = np.zeros(2)
+    sxx = 0.0
+    for a, b in zip(starts, ends):
+        if c[a] and b - a >= 2:
+            tt = t[a:b] - t[a:b].mean()
+            sxy += (tt[:, None] * (p[a:b] - p[a:b].mean(axis=0))).sum(axis=0)
+            sxx += float(tt @ tt)
+    return sxy / sxx if sxx > 0.0 else np.full(2, math.nan)
 
 
 def rigid_motion(velocities: np.ndarray | Sequence[Sequence[float]],
@@ -212,15 +238,24 @@ def rigid_motion(velocities: np.ndarray | Sequence[Sequence[float]],
     return sol
 
 
-def exact_speeds(left: StanceStats, right: StanceStats) -> np.ndarray:
+def exact_speeds(left: StanceStats, right: StanceStats, velocity: str = 'slope') -> np.ndarray:
     """The exact variant: (vx, vy, ω) from each stance foot's velocity over its own contact time.
 
-    Each foot's velocity is ``d^h / τ^h`` (eq. 1 offset over its contact time) at its mean stance
-    position; both feet are weighted by their contact time. NaN if a foot never touched.
+    Each foot's velocity is its stance velocity (``StanceStats.velocity``: the least-squares
+    slope over its contact frames, which for a foot moving steadily is ``d^h / τ^h``, the eq. 1
+    offset over its contact time) at its mean stance position; both feet are weighted by their
+    contact time; ``velocity='displacement'`` uses ``d^h / τ^h`` itself. NaN if a foot never
+    touched. The slope instead of ``d^h / τ^h`` (session 4):
+    over ERS-7 forward walks on 3 seeds the straight-walk distance error fell from 23.7 % to
+    16.8 %, sideways 16.8 → 12.3 %, the turn's heading error 18 → 11 %, the ERS-210 Table 1
+    walk 20.4 → 7.4 % (uncalibrated; docs/NOTES-odometry-fitness.md).
     """
     if left.contact_time <= 0.0 or right.contact_time <= 0.0:
         return np.array(_NAN3)
-    vel = np.stack([left.offset / left.contact_time, right.offset / right.contact_time])
+    if velocity == 'slope':
+        vel = np.stack([left.velocity, right.velocity])
+    else:
+        vel = np.stack([left.offset / left.contact_time, right.offset / right.contact_time])
     pos = np.stack([left.mean_position, right.mean_position])
     return rigid_motion(vel, pos, [left.contact_time, right.contact_time])
 
@@ -366,6 +401,7 @@ _SEGMENTATIONS = ('phase', 'contact')
 _SOURCES = ('exact', 'swing', 'paper')
 _INVALID_POLICIES = ('forward', 'hold')
 _HEADING_SOURCES = ('measured', 'executed', 'blend')
+_STANCE_VELOCITIES = ('slope', 'displacement')
 
 
 @dataclass(frozen=True)
@@ -388,6 +424,11 @@ class OdometryConfig:
     min_stance_frames: int = 6
     #: … and this many frames at both ends of a stance run are transients (see stance_runs)
     stance_trim_frames: int = 1
+    #: exact variant: a stance foot's velocity as the least-squares 'slope' of its position
+    #: over the stance frames, or as its 'displacement' over its contact time (d^h / τ^h, the
+    #: DESIGN.md §3 wording); equal for a foot moving steadily, the slope is less sensitive to
+    #: the noise of a run's end frames (exact_speeds: 23.7 → 16.8 % straight on the ERS-7)
+    stance_velocity: str = 'slope'
     #: a foot on the ground for less than this fraction of a step → low_contact
     min_contact_fraction: float = 0.05
     #: r of eqs. (6)–(8), m; None: the mean lateral distance |y| of the two hind feet in the step
@@ -436,6 +477,8 @@ class OdometryConfig:
     def __post_init__(self) -> None:
         if self.segmentation not in _SEGMENTATIONS:
             raise OdometryError(f'segmentation must be one of {_SEGMENTATIONS}')
+        if self.stance_velocity not in _STANCE_VELOCITIES:
+            raise OdometryError(f'stance_velocity must be one of {_STANCE_VELOCITIES}')
         if self.odom_source not in _SOURCES:
             raise OdometryError(f'odom_source must be one of {_SOURCES}')
         if self.invalid_policy not in _INVALID_POLICIES:
@@ -847,7 +890,8 @@ class OdometryEstimator:
                 stance_stats(ts, pl, stance_runs(cl, cfg.min_stance_frames,
                                                  cfg.stance_trim_frames)),
                 stance_stats(ts, pr, stance_runs(cr, cfg.min_stance_frames,
-                                                 cfg.stance_trim_frames)))
+                                                 cfg.stance_trim_frames)),
+                cfg.stance_velocity)
             worst = max(sl.switches, sr.switches)
             if not reason and worst > cfg.max_contact_switches:
                 side = 'left' if sl.switches >= sr.switches else 'right'

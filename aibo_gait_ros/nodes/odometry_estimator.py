@@ -51,6 +51,8 @@ class OdometryEstimatorNode(Node):
             (a scraping swing paw gives 8–10 on the simulated carpet).
         min_stance_frames (int, 6), stance_trim_frames (int, 1): the exact variant counts
             only contact runs this long, less this many frames at each end, as stance.
+        stance_velocity (str, 'slope'): the exact variant's stance-foot velocity: the
+            least-squares slope over the stance frames, or ``displacement`` over contact time.
         min_contact_fraction (float, 0.05): a foot on the ground less than this → ``low_contact``.
         max_gap_frames (float, 1.5): a gap between frames longer than this marks ``frame_gap``.
         radius (float, 0.0): r of eqs. (6)–(8), m; 0: the hind feet's mean lateral distance.
@@ -112,6 +114,7 @@ class OdometryEstimatorNode(Node):
             min_contact_fraction=float(p('min_contact_fraction', d.min_contact_fraction).value),
             min_stance_frames=int(p('min_stance_frames', d.min_stance_frames).value),
             stance_trim_frames=int(p('stance_trim_frames', d.stance_trim_frames).value),
+            stance_velocity=p('stance_velocity', d.stance_velocity).value,
             max_gap_frames=float(p('max_gap_frames', d.max_gap_frames).value),
             radius=radius if radius > 0 else None,
             odom_source=p('odom_source', d.odom_source).value,

@@ -161,8 +161,39 @@ def test_exact_variant_recovers_the_rigid_motion(twist, contact):
     stamps, pl, pr, cl, cr = trot(twist, n_steps=3, contact=contact)
     sl = stance_stats(stamps, pl, cl)
     sr = stance_stats(stamps, pr, cr)
-    # only the trapezoidal mean position is approximate: O((ω·dt)²)
-    np.testing.assert_allclose(exact_speeds(sl, sr), twist, atol=1e-4)
+    # approximate only where the body turns: the trapezoidal mean position is O((ω·dt)²), and
+    # the foot's least-squares stance velocity is the tangent of an arc the body turns ω·τ
+    # along, O((ω·τ)²): 8e-4 at ω 1 rad/s over a 30-frame stance (τ 0.24 s)
+    np.testing.assert_allclose(exact_speeds(sl, sr), twist, atol=1e-3 if twist[2] else 1e-9)
+
+
+def test_displacement_stance_velocity_is_the_chord():
+    """stance_velocity 'displacement' is d^h / τ^h exactly (the synthetic trot's stance chords
+    give the twist to 1e-4, the bound before the slope became the default)."""
+    stamps, pl, pr, cl, cr = trot((0.3, 0.1, 0.5), n_steps=3)
+    sl, sr = stance_stats(stamps, pl, cl), stance_stats(stamps, pr, cr)
+    np.testing.assert_allclose(exact_speeds(sl, sr, 'displacement'), (0.3, 0.1, 0.5), atol=1e-4)
+    with pytest.raises(OdometryError, match='stance_velocity'):
+        OdometryConfig(stance_velocity='chord')
+
+
+def test_slope_stance_velocity_halves_the_encoder_noise():
+    """With 1 mm of independent position noise per frame (about the simulated encoders' 0.01
+    rad on a 0.1 m leg), the turn rate the exact variant reads walking straight scatters less
+    with the slope than with the end-to-end displacement: over 40 steps of 30-frame stances
+    the ratio of the standard deviations is √(6/30) = 0.45 in theory (_run_slope's
+    docstring), 0.41 measured with this seed; assert < 0.75."""
+    rng = np.random.default_rng(3)
+    w = {'slope': [], 'displacement': []}
+    for _ in range(40):
+        stamps, pl, pr, cl, cr = trot((0.3, 0.0, 0.0), n_steps=1)
+        pl = pl + rng.normal(0.0, 1e-3, pl.shape)
+        pr = pr + rng.normal(0.0, 1e-3, pr.shape)
+        sl, sr = stance_stats(stamps, pl, cl), stance_stats(stamps, pr, cr)
+        for method in w:
+            w[method].append(exact_speeds(sl, sr, method)[2])
+    ratio = np.std(w['slope']) / np.std(w['displacement'])
+    assert ratio < 0.75, ratio
 
 
 def test_paper_formula_reads_twice_the_contact_fraction():
@@ -409,11 +440,13 @@ def test_integration_follows_the_arc_and_covariance_grows_with_distance():
     t = 3 * 0.48
     # constant twist from 0: x = v/ω·sin(ωt), y = v/ω·(1 − cos(ωt)), yaw = ωt
     expect = [0.3 / 0.5 * math.sin(0.5 * t), 0.3 / 0.5 * (1 - math.cos(0.5 * t)), 0.5 * t]
-    np.testing.assert_allclose(ups[-1].odom.pose, expect, atol=1e-4)
+    # the stance velocity's arc error (test_exact_variant_recovers_the_rigid_motion): 1.3e-4
+    # of yaw, 1.8e-4 of the distance after 3 steps at ω 0.5 rad/s
+    np.testing.assert_allclose(ups[-1].odom.pose, expect, atol=3e-4)
     np.testing.assert_allclose(ups[-1].odom.forward_pose, expect, atol=1e-12)
     traces = [np.trace(u.odom.pose_covariance) for u in ups]
     assert traces[0] > 0 and traces[0] < traces[1] < traces[2]
-    assert ups[-1].odom.distance == pytest.approx(0.3 * t, rel=1e-4)
+    assert ups[-1].odom.distance == pytest.approx(0.3 * t, rel=5e-4)
     cov6 = ups[-1].odom.pose_covariance_6x6()
     assert cov6.shape == (6, 6) and cov6[5, 5] == ups[-1].odom.pose_covariance[2, 2]
 
