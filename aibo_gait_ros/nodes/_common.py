@@ -21,7 +21,6 @@ from aibo_gait_ros.core.errors import AiboGaitError
 from aibo_gait_ros.graph import EXECUTORS
 
 
-
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
              executor_factory: Callable[[], object] | None = None) -> int:
     """Create the node, spin it until Ctrl-C / shutdown, clean up (STYLE.md, Jazzy idiom).
