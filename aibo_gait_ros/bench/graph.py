@@ -113,8 +113,10 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
                str(evaluations), '--seed', str(seed), '--no-final', '--out', str(out),
                *(('--field',) if field else ('--no-field',)), *extra_args]
         t0 = time.time()
+        # cwd: `python -m` puts the working directory first on sys.path, and run from a
+        # source checkout that would shadow the installed package (no built `msg` there)
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True)
+                                text=True, cwd=tmp)
         sampler = _CpuSampler(proc.pid)
         sampler.start()
         log, _ = proc.communicate()
@@ -149,11 +151,15 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
 
 
 def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int = 1,
-        sim_seconds: float = 10.0, robot: str = 'ers7') -> dict[str, Any]:
-    """The graph ``repeats`` times, the sim core once before and once after (same invocation)."""
+        sim_seconds: float = 10.0, robot: str = 'ers7', executor: str = '') -> dict[str, Any]:
+    """The graph ``repeats`` times, the sim core once before and once after (same invocation).
+    ``executor``: the robot nodes' (``aibo-gait learn --executor``; '' = learn's default)."""
     from aibo_gait_ros.bench import sim as sim_bench
+    from aibo_gait_ros.graph import LearnOptions
+    extra = ('--executor', executor) if executor else ()
     core = [sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor']]
-    runs = [run_learn(evaluations=evaluations, seed=seed, field=field) for _ in range(repeats)]
+    runs = [run_learn(evaluations=evaluations, seed=seed, field=field, extra_args=extra)
+            for _ in range(repeats)]
     core.append(sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor'])
     core_rtf = sum(core) / len(core)
     rtfs = sorted(r['real_time_factor'] for r in runs)
@@ -164,6 +170,7 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
         'robot': robot,
         'evaluations': evaluations,
         'field_protocol': field,
+        'executor': executor or LearnOptions.executor,
         'repeats': repeats,
         'real_time_factor': median,
         'real_time_factors': rtfs,
@@ -184,7 +191,7 @@ def summary(result: dict[str, Any]) -> str:
     cpu = ', '.join(f'{k} {100 * v:.0f} %' for k, v in sorted(
         result['cpu_share'].items(), key=lambda kv: -kv[1]))
     return (f"graph ({result['robot']}, {result['evaluations']} evaluations, "
-            f"{'field' if result['field_protocol'] else 'no field'}, "
+            f"{'field' if result['field_protocol'] else 'no field'}, {result.get('executor', '?')}, "
             f"{result['repeats']} run(s)): {result['real_time_factor']:.2f}x real time, "
             f"{result['evaluations_per_minute']:.1f} evaluations/min; sim core alone "
             f"{result['sim_core_real_time_factor']:.1f}x (same invocation): graph/core "
