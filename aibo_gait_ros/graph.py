@@ -34,9 +34,11 @@ REQUEST_RATE = 25.0
 #: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` (rclpy's
 #: EventsExecutor) cuts their CPU per frame: the default 200-evaluation run took 11.5 min at
 #: 1.88x real time against 19.5 min at 1.10x with ``single_threaded``, with a history.csv
-#: identical row for row (session 3). Its faster start once lost a first-window step result
-#: to a late-matched link; the start-up gate (``wait_for_readers`` below) closes that race.
-EXECUTOR = 'events'
+#: identical row for row (session 3), and 12 min 39 s from a fresh clone in session 4. It is
+#: not the default: with it, in session 4's last suite run, the load-generator determinism
+#: test failed once. A fitness report reached the engine 1.5 s of sim time after the frame
+#: at which the engine should have held for the next gait (docs/NOTES-learn.md).
+EXECUTOR = 'single_threaded'
 EXECUTORS = ('single_threaded', 'events')
 
 
@@ -143,7 +145,8 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
             # the start-up gate (nodes/_common.StartGate): sim time starts once the odometry
             # estimator and the assessor, connected, subscribe to step_phase
-            **({'wait_for_readers': 2} if accelerated else {}),
+            **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}
+               if accelerated else {}),
             # the gait's clock starts when the bridge restarts the robot, not when the bridge
             # received the first answer (a command in flight for 0.17 s had let the engine
             # step 11 free-run frames ahead: the first window 88 ms late, test_learn)
@@ -152,12 +155,12 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
         specs.append(NodeSpec('odometry_estimator', ns, {
             **executor, 'robot': opts.robot, 'odom_rate': 10.0,
-            'wait_for_readers': 1,     # the assessor
+            'wait_for_readers': ['fitness_assessor'],
         }))
         specs.append(NodeSpec('fitness_assessor', ns, {
             **executor,
             # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
-            'wait_for_readers': 2 if accelerated else 1,
+            'wait_for_readers': ['evolution_manager', *(['walking_engine'] if accelerated else [])],
         }))
         specs.append(NodeSpec('motion_requester', ns, {
             **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,

@@ -97,20 +97,23 @@ def test_executor_option_reaches_every_robot_node():
 
 
 def test_start_gate_parameters_match_the_graph():
-    """The start-up gate (nodes/_common.StartGate) counts the readers this graph has: the
-    engine waits for two step_phase readers (the odometry estimator and the assessor), the
-    odometry estimator for one step_odometry reader (the assessor), the assessor for its
-    fitness readers (the manager, and in accelerated mode the engine, which holds for the
-    next gait). Counted from the subscriptions each node creates (nodes/*.py)."""
+    """The start-up gate (nodes/_common.StartGate) names the readers this graph has: the
+    engine waits for the odometry estimator and the assessor on step_phase, the odometry
+    estimator for the assessor on step_odometry, the assessor for the manager and, in
+    accelerated mode, the engine (which holds for the next gait) on fitness. Read from the
+    subscriptions each node creates (nodes/*.py)."""
     for realtime in (False, True):
         specs = build_graph(LearnOptions(robots=2, realtime=realtime))
         for ns in ('robot1', 'robot2'):
             mine = {s.executable: s.parameters for s in specs if s.namespace == ns}
-            engine_readers = mine['walking_engine'].get('wait_for_readers', 0)
-            assert engine_readers == (0 if realtime else 2)       # realtime: no lock-step
-            assert mine['odometry_estimator']['wait_for_readers'] == 1
+            engine_readers = mine['walking_engine'].get('wait_for_readers', [])
+            assert engine_readers == ([] if realtime else ['odometry_estimator',
+                                                           'fitness_assessor'])
+            assert mine['odometry_estimator']['wait_for_readers'] == ['fitness_assessor']
             holds = mine['walking_engine']['hold_for_next_gait']
-            assert mine['fitness_assessor']['wait_for_readers'] == 1 + int(holds)
+            assert mine['fitness_assessor']['wait_for_readers'] == (
+                ['evolution_manager'] + (['walking_engine'] if holds else []))
+            assert set(mine) >= set(engine_readers) | {'fitness_assessor'}
 
 
 def test_bad_options_are_refused_for_cli_and_launch_alike():

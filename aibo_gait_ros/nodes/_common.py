@@ -122,17 +122,27 @@ class StartGate:
             self._on_open()
 
 
+def has_readers(node: Node, writer, names: Sequence[str]) -> bool:
+    """True once the nodes called ``names`` subscribe to ``writer``'s topic and the writer has
+    matched every subscription the graph shows on it. Names, not a count: others may listen
+    too (``aibo-gait learn``'s progress monitor reads ``step_phase``)."""
+    infos = node.get_subscriptions_info_by_topic(writer.topic_name)
+    return (set(names) <= {i.node_name for i in infos}
+            and writer.get_subscription_count() >= len(infos))
+
+
 def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *, writer,
-                             readers: int, delivered: dict[str, Callable[[], bool]]) -> None:
-    """Subscribe to ``topic`` now (``readers`` <= 0), or through a :class:`StartGate` once the
-    node's ``writer`` has ``readers`` matched readers and every input named in ``delivered``
-    has delivered a message (the learn graph's start-up order)."""
+                             readers: Sequence[str],
+                             delivered: dict[str, Callable[[], bool]]) -> None:
+    """Subscribe to ``topic`` now (no ``readers``), or through a :class:`StartGate` once the
+    node's ``writer`` is read by the nodes named in ``readers`` (:func:`has_readers`) and every
+    input named in ``delivered`` has delivered a message (the learn graph's start-up order)."""
     subscribe = partial(node.create_subscription, msg_type, topic, callback, qos)
-    if readers <= 0:
+    if not readers:
         subscribe()
         return
-    StartGate(node, {f'{readers} {writer.topic_name} readers':
-                     lambda: writer.get_subscription_count() >= readers, **delivered}, subscribe)
+    StartGate(node, {f'{writer.topic_name} read by {", ".join(readers)}':
+                     partial(has_readers, node, writer, tuple(readers)), **delivered}, subscribe)
 
 
 def reliable_qos(depth: int):

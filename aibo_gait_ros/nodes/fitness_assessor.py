@@ -57,8 +57,8 @@ class FitnessAssessorNode(Node):
             callback): there a call is answered at once, at its edge's stamp if it came first.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
             under heavy load 250 lost step_phase samples).
-        wait_for_readers (int, 0): > 0: subscribe to ``step_phase`` only once ``fitness`` has
-            this many matched readers and an ``imu`` sample has arrived (the learn graph's
+        wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
+            once they read ``fitness`` (matched) and an ``imu`` sample has arrived (the learn graph's
             start-up gate, ``_common.StartGate``: the engine answers no frame until its
             step_phase writer has matched this node).
 
@@ -112,7 +112,8 @@ class FitnessAssessorNode(Node):
         self.create_subscription(Imu, 'imu', self._on_imu, qos)
         self._imu_delivered = False
         subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
-                                 writer=self._pub, readers=int(p('wait_for_readers', 0).value),
+                                 writer=self._pub,
+                                 readers=[r for r in p('wait_for_readers', ['']).value if r],
                                  delivered={'an imu sample': lambda: self._imu_delivered})
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))

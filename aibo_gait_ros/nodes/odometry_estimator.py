@@ -72,8 +72,8 @@ class OdometryEstimatorNode(Node):
             step's twist; each step's measurement replaces that prediction.
         frame_id (str, 'odom'), child_frame_id (str, 'base_link'): REP-105 frames of ``odom``.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of 8 ms frames).
-        wait_for_readers (int, 0): > 0: subscribe to ``step_phase`` only once ``step_odometry``
-            has this many matched readers and a ``joint_states`` and a ``foot_contacts``
+        wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
+            once they read ``step_odometry`` (matched) and a ``joint_states`` and a ``foot_contacts``
             message have arrived (the learn graph's start-up gate, ``_common.StartGate``: the
             engine answers no frame until its step_phase writer has matched this node).
 
@@ -149,7 +149,7 @@ class OdometryEstimatorNode(Node):
         self.create_subscription(FootContacts, 'foot_contacts', self._on_contacts, qos)
         subscribe_when_connected(
             self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
-            readers=int(p('wait_for_readers', 0).value),
+            readers=[r for r in p('wait_for_readers', ['']).value if r],
             delivered={f'a {topic} message': partial(self._delivered.get, topic)
                        for topic in self._delivered})
         self.get_logger().info(

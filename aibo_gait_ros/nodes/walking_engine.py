@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from functools import partial
 from pathlib import Path
 
 from geometry_msgs.msg import Twist
@@ -18,7 +19,7 @@ from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, load_robot
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import FitnessReport, GaitParameters, StepPhase
-from aibo_gait_ros.nodes._common import StartGate, reliable_qos, run_node
+from aibo_gait_ros.nodes._common import StartGate, has_readers, reliable_qos, run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -62,10 +63,11 @@ class WalkingEngineNode(Node):
             command with its clock at this time (core.bridge.START_TIME); the free-run frames
             it publishes until that command arrives are answered, but the gait's clock starts
             at the restart, however long the command took to arrive.
-        wait_for_readers (int, 0): accelerated mode: answer no frame until the ``step_phase``
-            writer has matched this many readers (the learn graph: 2, the odometry estimator
-            and the fitness assessor, which subscribe to it last: ``_common.StartGate``), so
-            that sim time starts only once the graph is connected.
+        wait_for_readers (str[], ['']): accelerated mode: answer no frame until the nodes of
+            these names subscribe to ``step_phase`` and the writer has matched them (the learn
+            graph: the odometry estimator and the fitness assessor, which subscribe to it
+            last: ``_common.StartGate``), so that sim time starts only once the graph is
+            connected. [''] or empty: no gate.
         hold_timeout (float, 4.0): s (steady) after which a hold gives up and walks on.
 
     Publishes:
@@ -117,10 +119,10 @@ class WalkingEngineNode(Node):
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
         self.start_ns = int(round(float(p('start_time', 0.0).value) * 1e9))
-        readers = int(p('wait_for_readers', 0).value)
-        self.gate = (StartGate(self, {f'{readers} step_phase readers':
-                                      lambda: self.phase_pub.get_subscription_count() >= readers})
-                     if readers > 0 and self.mode == 'accelerated' else None)
+        readers = tuple(r for r in p('wait_for_readers', ['']).value if r)
+        self.gate = (StartGate(self, {f'step_phase read by {", ".join(readers)}':
+                                      partial(has_readers, self, self.phase_pub, readers)})
+                     if readers and self.mode == 'accelerated' else None)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, 10)
         self.create_subscription(GaitParameters, 'gait_parameters', self._on_gait,
                                  gait_parameters_qos())

@@ -1,9 +1,9 @@
 """The learn graph's start-up gate (nodes/_common.StartGate) over real DDS.
 
-The walking engine with ``wait_for_readers:=2`` answers no frame until its ``step_phase``
-writer has matched two readers; the odometry estimator and the fitness assessor with
-``wait_for_readers`` subscribe to ``step_phase`` only once their other inputs have delivered
-and their own output has its readers. So the engine's first answer — the start of sim time in
+The walking engine with ``wait_for_readers`` (node names) answers no frame until those nodes
+read its ``step_phase`` and its writer has matched them; the odometry estimator and the fitness
+assessor with ``wait_for_readers`` subscribe to ``step_phase`` only once their other inputs
+have delivered and the named nodes read their own output. So the engine's first answer — the start of sim time in
 the learn graph — proves every link of the graph is up (session 3 lost a first-window step
 result to a late-matched ``step_odometry`` link).
 """
@@ -54,20 +54,26 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     after both gated nodes have opened and subscribed to step_phase.
 
     The test's 'engine waited for the gate' bound (5.5 s) is the sum of the spin_for waits
-    below, all made while the engine had fewer than three step_phase readers."""
+    below, all made while a named step_phase reader was missing. FakeFrames reads step_phase
+    all along: a count of readers would have opened the engine's gate too early."""
     ex = ['-p', f'executor:={executor}']
-    # three step_phase readers: the test's FakeFrames, the odometry estimator, the assessor
-    engine = start_node('walking_engine', ros_args=[*ex, '-p', 'wait_for_readers:=3'])
+    # the test's FakeFrames reads step_phase too: the gate names its readers, it does not
+    # count them (aibo-gait learn's monitor is such a third reader)
+    engine = start_node('walking_engine', ros_args=[
+        *ex, '-p', 'wait_for_readers:=[odometry_estimator, fitness_assessor]'])
     frames = FakeFrames(ros)
     sensors = SensorStreams(ros)
     assert ros.spin_until(lambda: 'gait ers7_initial' in engine.output(), 30.0), engine.output()
     ros.spin_for(1.5)
-    assert frames.commands == [], 'the engine answered with one step_phase reader'
+    assert frames.commands == [], 'the engine answered with neither gated node running'
 
-    # the test is the assessor's one fitness reader; the odometry estimator has its reader
+    # the test's node fitness_listener is the assessor's fitness reader; the odometry
+    # estimator has its reader
     # (the assessor) as soon as both run
-    odometry = start_node('odometry_estimator', ros_args=[*ex, '-p', 'wait_for_readers:=1'])
-    assessor = start_node('fitness_assessor', ros_args=[*ex, '-p', 'wait_for_readers:=1'])
+    odometry = start_node('odometry_estimator',
+                          ros_args=[*ex, '-p', 'wait_for_readers:=[fitness_assessor]'])
+    assessor = start_node('fitness_assessor',
+                          ros_args=[*ex, '-p', 'wait_for_readers:=[fitness_listener]'])
     assert ros.spin_until(lambda: '[INFO]' in odometry.output()
                           and '[INFO]' in assessor.output(), 30.0)
     ros.spin_for(2.0)
@@ -79,7 +85,7 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     sensors.on.add('contacts')
     assert ros.spin_until(lambda: _opened(odometry), 20.0), odometry.output()
     ros.spin_for(1.0)
-    assert frames.commands == [], 'the engine answered with two step_phase readers'
+    assert frames.commands == [], 'the engine answered before the assessor subscribed'
 
     sensors.on.add('imu')
     ros.spin_for(1.0)
