@@ -9,6 +9,7 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GaitParameters.msg"
@@ -18,7 +19,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FitnessReport.msg"
   "msg/EvolutionStatus.msg"
   "msg/BackSwitchEdge.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  "msg/FitnessProgress.msg"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -51,7 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--executor', default=LearnOptions.executor,
                    choices=list(EXECUTORS),
                    help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
-                        "about 40 %% less CPU per frame than single_threaded (default %(default)s)")
+                        "about half the CPU per sim second of single_threaded (bench graph: 0.78 "
+                        "against 1.48 CPU s; default %(default)s)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     field = p.add_mutually_exclusive_group()

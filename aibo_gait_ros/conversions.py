@@ -23,6 +23,11 @@ def stamp_to_float(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def time_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (exact, for comparing stamps)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def float_to_stamp(t: float) -> Time:
     """Seconds -> builtin_interfaces/Time (rounded to the nanosecond)."""
     ns = int(round(t * 1e9))

@@ -34,11 +34,12 @@ REQUEST_RATE = 25.0
 #: ``LearnOptions.executor``, ``aibo-gait learn --executor``). ``events`` (rclpy's
 #: EventsExecutor) cuts their CPU per frame: the default 200-evaluation run took 11.5 min at
 #: 1.88x real time against 19.5 min at 1.10x with ``single_threaded``, with a history.csv
-#: identical row for row (session 3), and 12 min 39 s from a fresh clone in session 4. It is
-#: not the default: with it, in session 4's last suite run, the load-generator determinism
-#: test failed once. A fitness report reached the engine 1.5 s of sim time after the frame
-#: at which the engine should have held for the next gait (docs/NOTES-learn.md).
-EXECUTOR = 'single_threaded'
+#: identical row for row (session 3), and 12 min 39 s from a fresh clone in session 4. In
+#: session 4 it failed the load-generator determinism test once: a fitness report reached
+#: the engine 1.5 s of sim time after the frame at which the engine should have held for
+#: the next gait. Since session 5 the engine also holds on the assessor's fitness/progress,
+#: so a late report cannot let it walk past the hand-off (docs/NOTES-learn.md).
+EXECUTOR = 'events'
 EXECUTORS = ('single_threaded', 'events')
 
 

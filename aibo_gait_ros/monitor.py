@@ -20,7 +20,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from std_msgs.msg import Bool
 
-from aibo_gait_ros.conversions import twist_to_array
+from aibo_gait_ros.conversions import time_to_ns, twist_to_array
 from aibo_gait_ros.core.truth import TruthRecord, TruthSpeed
 from aibo_gait_ros.msg import EvolutionStatus, StepPhase
 from aibo_gait_ros.nodes._common import reliable_qos
@@ -52,13 +52,13 @@ class _Robot:
                 d.popitem(last=False)
 
     def on_phase(self, m: StepPhase) -> None:
-        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        ns = time_to_ns(m.header.stamp)
         self.last_stamp = ns * 1e-9
         self.phase[ns] = m.gait_id
         self._match(ns)
 
     def on_truth(self, m: Odometry) -> None:
-        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        ns = time_to_ns(m.header.stamp)
         self.twist[ns] = twist_to_array(m.twist.twist)
         self._match(ns)
 

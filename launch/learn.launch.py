@@ -1,6 +1,6 @@
 """ros2 launch aibo_gait_ros learn.launch.py [robot:=ers7] [scenario:=forward] [optimizer:=paper]
 [evaluations:=200] [robots:=1] [realtime:=false] [out:=results/learn] [seed:=0]
-[restart_every:=4] [field:=false] [executor:=single_threaded]
+[restart_every:=4] [field:=false] [executor:=events]
 
 Starts the same nodes with the same parameters as ``aibo-gait learn`` (both build them from
 ``aibo_gait_ros.graph.build_graph``). For users with a full ROS 2 installation; the launch

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 INTERFACES = ('GaitParameters', 'FootContacts', 'StepPhase', 'StepOdometry', 'FitnessReport',
-              'EvolutionStatus')
+              'EvolutionStatus', 'FitnessProgress', 'BackSwitchEdge')
 
 
 def _twist(msg_twist, x: float, y: float, th: float):
@@ -61,6 +61,16 @@ def sample(name: str) -> Any:
         e.best = sample('GaitParameters')
         e.population_fitness = [0.5, 1.25, 0.75]
         return e
+    if name == 'FitnessProgress':
+        f = m.FitnessProgress()
+        f.header.stamp.sec, f.header.stamp.nanosec = 17, 250_000_000
+        f.last_report_gait_id = 'run/g0/i1/a0'
+        f.last_report_stamp.sec, f.last_report_stamp.nanosec = 16, 904_000_000
+        return f
+    if name == 'BackSwitchEdge':
+        b = m.BackSwitchEdge(pressed=True)
+        b.header.stamp.sec, b.header.stamp.nanosec = 21, 56_000_000
+        return b
     raise KeyError(name)
 
 

@@ -36,7 +36,7 @@ def check_layout(prefix: Path) -> None:
     assert (share / 'config' / 'gaits' / 'ers210_table1_initial.yaml').is_file()
     assert (share / 'bags').is_dir()
     for name in ('GaitParameters', 'FootContacts', 'StepPhase', 'StepOdometry',
-                 'FitnessReport', 'EvolutionStatus'):
+                 'FitnessReport', 'EvolutionStatus', 'FitnessProgress'):
         assert (share / 'msg' / f'{name}.msg').is_file()
         assert (share / 'msg' / f'{name}.idl').is_file()
     for lib in ('rosidl_generator_c', 'rosidl_typesupport_c', 'rosidl_typesupport_fastrtps_c',

@@ -387,6 +387,26 @@ class FitnessAssessor:
         return self._attempt is not None
 
     @property
+    def settled(self) -> float:
+        """Sim time up to which every report is out: a result not returned yet will carry a
+        later stamp (−inf before both step_phase and imu have delivered).
+
+        A report's stamp is its window's end or the fall's stamp, and both are judged on the
+        inputs stamped up to them: the older of the step_phase and imu frontiers, held just
+        before the end of a window whose report still waits for its steps or IMU samples.
+        (A ``sensor_timeout`` fault is stamped at the step_phase frontier when the steady
+        clock says so, and may fall behind this value: a stopped robot is not reproducible.)
+        Accelerated learning holds the walking engine so that sim time never runs more than
+        the hand-off delay past this point, so that the next gait takes over at the same sim
+        time however late the report is computed (nodes/walking_engine.py).
+        """
+        t = min(self._phase_frontier, self._imu_frontier)
+        att = self._attempt
+        if att is not None and att.window_end is not None:
+            t = min(t, att.window_end - 2 * _TOL)
+        return t
+
+    @property
     def current_gait(self) -> str | None:
         """The gait id on ``step_phase`` most recently."""
         return self._current_gait

@@ -145,6 +145,19 @@ def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *,
                      partial(has_readers, node, writer, tuple(readers)), **delivered}, subscribe)
 
 
+def declare_readers(node: Node) -> tuple[str, ...]:
+    """The ``wait_for_readers`` parameter (str[]; [''] or empty: no start-up gate)."""
+    return tuple(r for r in node.declare_parameter('wait_for_readers', ['']).value if r)
+
+
+def latched_qos():
+    """Reliable, transient-local, depth 1: a reader that starts later still gets the newest
+    message (the current gait, the manager's status, the assessor's progress)."""
+    from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+    return QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                      durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def reliable_qos(depth: int):
     """Reliable, volatile QoS with the given depth (odometry/fitness inputs: DESIGN §2)."""
     from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy

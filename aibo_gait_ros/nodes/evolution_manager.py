@@ -10,7 +10,6 @@ from pathlib import Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from builtin_interfaces.msg import Time
 
@@ -23,16 +22,9 @@ from aibo_gait_ros.core.optimizers import optimizer_from_state
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.schema import load_gait, load_schema
 from aibo_gait_ros.msg import EvolutionStatus, FitnessReport, GaitParameters
-from aibo_gait_ros.nodes._common import reliable_qos, run_node
+from aibo_gait_ros.nodes._common import latched_qos, reliable_qos, run_node
 
 DEFAULT_GAITS = {'ers7': 'ers7_initial.yaml', 'ers210': 'ers210_table1_initial.yaml'}
-
-
-def latched_qos() -> QoSProfile:
-    """Reliable, transient-local, depth 1: a walking engine (or UI) that starts later still gets
-    the current message."""
-    return QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
-                      durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _topic(ns: str, name: str) -> str:

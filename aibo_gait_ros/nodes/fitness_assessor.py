@@ -13,13 +13,14 @@ from sensor_msgs.msg import Imu
 from std_srvs.srv import SetBool
 
 from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
-                                       imu_to_acceleration, msg_to_step_result, stamp_to_float,
-                                       step_phase_to_sample)
+                                       float_to_stamp, imu_to_acceleration, msg_to_step_result,
+                                       stamp_to_float, step_phase_to_sample)
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
-from aibo_gait_ros.msg import BackSwitchEdge, FitnessReport, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import (EXECUTORS, reliable_qos, run_node,
-                                         subscribe_when_connected)
+from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
+                               StepPhase)
+from aibo_gait_ros.nodes._common import (EXECUTORS, declare_readers, latched_qos, reliable_qos,
+                                         run_node, subscribe_when_connected)
 
 
 class FitnessAssessorNode(Node):
@@ -57,6 +58,7 @@ class FitnessAssessorNode(Node):
             callback): there a call is answered at once, at its edge's stamp if it came first.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
             under heavy load 250 lost step_phase samples).
+        progress_period (float, 0.1): s of sim time between ``fitness/progress`` messages.
         wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
             once they read ``fitness`` (matched) and an ``imu`` sample has arrived (the learn graph's
             start-up gate, ``_common.StartGate``: the engine answers no frame until its
@@ -71,6 +73,11 @@ class FitnessAssessorNode(Node):
     Publishes:
         fitness (aibo_gait_ros/FitnessReport): one per assessed individual (status ok, fallen,
             sensor_timeout or no_valid_steps; fitness 0 when not valid).
+        fitness/progress (aibo_gait_ros/FitnessProgress): the sim time up to which every
+            report is out (core ``FitnessAssessor.settled``) with the newest report's gait id
+            and stamp; every ``progress_period`` of sim time and after every report. The
+            walking engine's hold reads it, so that the next gait takes over at the same sim
+            time however late this node gets to its inputs.
 
     Services:
         ~/pause (std_srvs/SetBool): true interrupts the running assessment (nothing is
@@ -108,13 +115,21 @@ class FitnessAssessorNode(Node):
         self._assessor = FitnessAssessor(self._config)
         qos = reliable_qos(depth)
         self._pub = self.create_publisher(FitnessReport, 'fitness', reliable_qos(50))
+        # latched: an engine that matches late (or restarts) gets the newest frontier at once
+        self._progress_pub = self.create_publisher(FitnessProgress, 'fitness/progress',
+                                                   latched_qos())
+        self._progress_period = float(p('progress_period', 0.1).value)
+        if not self._progress_period >= 0:
+            raise FitnessError(f'progress_period must be >= 0 s, got {self._progress_period}')
+        self._progress_sent = -math.inf
+        self._last_report = ('', 0.0)
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
         self.create_subscription(Imu, 'imu', self._on_imu, qos)
-        self._imu_delivered = False
         subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
                                  writer=self._pub,
-                                 readers=[r for r in p('wait_for_readers', ['']).value if r],
-                                 delivered={'an imu sample': lambda: self._imu_delivered})
+                                 readers=declare_readers(self),
+                                 delivered={'an imu sample':
+                                            lambda: 'imu' not in self._assessor.never_seen})
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
@@ -154,7 +169,6 @@ class FitnessAssessorNode(Node):
         self._report(self._assessor.on_step(msg_to_step_result(msg)))
 
     def _on_imu(self, msg: Imu) -> None:
-        self._imu_delivered = True
         try:
             stamp, a = imu_to_acceleration(msg)
         except InputMessageError as exc:
@@ -242,12 +256,21 @@ class FitnessAssessorNode(Node):
     def _report(self, results: list[FitnessResult]) -> None:
         for r in results:
             self._pub.publish(fitness_result_to_msg(r))
+            self._last_report = (r.gait_id, r.stamp)
             self.get_logger().info(
                 f'{r.gait_id}: {r.status} fitness {r.fitness:.4g} error {r.error:.4g} m/s '
                 f'vibration {r.vibration:.4g} m/s² over {r.steps_assessed} steps, '
                 f'window {r.window_start:.3f}–{r.window_end:.3f} s'
                 + (f' ({r.steps_missing} step results still missing after result_wait)'
                    if r.steps_missing else ''))
+        settled = self._assessor.settled
+        if settled > -math.inf and (results or
+                                    settled - self._progress_sent >= self._progress_period):
+            self._progress_sent = settled
+            msg = FitnessProgress(last_report_gait_id=self._last_report[0],
+                                  last_report_stamp=float_to_stamp(self._last_report[1]))
+            msg.header.stamp = float_to_stamp(settled)
+            self._progress_pub.publish(msg)
 
 
 def main(args=None) -> int:

@@ -21,7 +21,8 @@ from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstim
 from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import reliable_qos, run_node, subscribe_when_connected
+from aibo_gait_ros.nodes._common import (declare_readers, reliable_qos, run_node,
+                                         subscribe_when_connected)
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
 
@@ -149,7 +150,7 @@ class OdometryEstimatorNode(Node):
         self.create_subscription(FootContacts, 'foot_contacts', self._on_contacts, qos)
         subscribe_when_connected(
             self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
-            readers=[r for r in p('wait_for_readers', ['']).value if r],
+            readers=declare_readers(self),
             delivered={f'a {topic} message': partial(self._delivered.get, topic)
                        for topic in self._delivered})
         self.get_logger().info(

@@ -14,7 +14,7 @@ from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
-from aibo_gait_ros.conversions import FrameMessages, float_to_stamp
+from aibo_gait_ros.conversions import FrameMessages, float_to_stamp, time_to_ns
 from aibo_gait_ros.core.backend import create_backend
 from aibo_gait_ros.core.bridge import (START_TIME, EdgeDetector, LockStep, SimBridgeOptions,
                                        sim_backend_kwargs)
@@ -239,7 +239,7 @@ class SensorBridge(Node):
             self.started = True
             self.held = q
         if self.mode == 'accelerated':
-            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            ns = time_to_ns(msg.header.stamp)
             if self.lock.answers(ns):
                 if self._held_for_pause():
                     self.deferred = True

@@ -7,19 +7,20 @@ from functools import partial
 from pathlib import Path
 
 from geometry_msgs.msg import Twist
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from aibo_gait_ros.conversions import (float_to_stamp, joint_command_msg, msg_to_gait,
-                                       step_phase_msg, twist_to_array)
+                                       step_phase_msg, time_to_ns, twist_to_array)
 from aibo_gait_ros.core.engine import WalkingEngine
 from aibo_gait_ros.core.errors import AiboGaitError, GaitParameterError
 from aibo_gait_ros.core.gait_table import load_gait_table
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, load_robot
 from aibo_gait_ros.core.schema import load_gait
-from aibo_gait_ros.msg import FitnessReport, GaitParameters, StepPhase
-from aibo_gait_ros.nodes._common import StartGate, has_readers, reliable_qos, run_node
+from aibo_gait_ros.msg import FitnessProgress, FitnessReport, GaitParameters, StepPhase
+from aibo_gait_ros.nodes._common import (StartGate, declare_readers, has_readers, latched_qos,
+                                         reliable_qos, run_node)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -28,8 +29,7 @@ DEFAULT_GAITS = {'ers7': 'ers7_initial.yaml', 'ers210': 'ers210_table1_initial.y
 
 def gait_parameters_qos() -> QoSProfile:
     """Reliable, transient-local, depth 1: a late-joining engine still gets the current gait."""
-    return QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
-                      durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+    return latched_qos()
 
 
 class WalkingEngineNode(Node):
@@ -55,7 +55,12 @@ class WalkingEngineNode(Node):
         hold_for_next_gait (bool, false): accelerated mode, learning: once the ``fitness``
             report of the current gait is out (stamp T), answer no frame from T +
             ``handoff_delay`` until the next gait has arrived (sim time waits for the
-            evolution manager), at most ``hold_timeout`` s on the steady clock.
+            evolution manager). And so that this does not depend on when the report is
+            computed: answer no frame stamped more than ``handoff_delay`` after the
+            assessor's ``fitness/progress`` (sim time waits for the assessor; without it,
+            a report computed late under load let the engine walk past T + handoff with the
+            old gait, and the next gait took over later than in another run). Each wait
+            lasts at most ``hold_timeout`` s on the steady clock.
         handoff_delay (float, 1.0): s of sim time, the evolution manager's value.
         start_time (float, 0.0): accelerated mode: frames stamped before this sim time (s) are
             answered with the first frame's joint targets without advancing the gait or
@@ -68,7 +73,8 @@ class WalkingEngineNode(Node):
             graph: the odometry estimator and the fitness assessor, which subscribe to it
             last: ``_common.StartGate``), so that sim time starts only once the graph is
             connected. [''] or empty: no gate.
-        hold_timeout (float, 4.0): s (steady) after which a hold gives up and walks on.
+        hold_timeout (float, 4.0): s (steady) after which a hold gives up and walks on (a
+            missing assessor: until its next fitness/progress message).
 
     Publishes:
         joint_commands (sensor_msgs/JointState): 12 joint targets, rad.
@@ -83,6 +89,8 @@ class WalkingEngineNode(Node):
             a zero stamp: the next step start), so that a learning run switches gaits at the
             same sim time in every run.
         joint_states (sensor_msgs/JointState): accelerated mode only: the frames to answer.
+        fitness (aibo_gait_ros/FitnessReport), fitness/progress (aibo_gait_ros/FitnessProgress):
+            with hold_for_next_gait only.
     """
 
     def __init__(self, **kw) -> None:
@@ -114,12 +122,15 @@ class WalkingEngineNode(Node):
         self.hold_at: int | None = None     # sim time (ns) from which frames wait for a gait
         self.held_frame: JointState | None = None
         self.held_since = 0.0
+        self.settled_ns: int | None = None  # fitness/progress: every report up to it is out
+        self.progress_lost = False          # hold_timeout without progress: do not wait for it
+        self.given_up: str | None = None    # the gait whose hold for a successor timed out
 
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
         self.start_ns = int(round(float(p('start_time', 0.0).value) * 1e9))
-        readers = tuple(r for r in p('wait_for_readers', ['']).value if r)
+        readers = declare_readers(self)
         self.gate = (StartGate(self, {f'step_phase read by {", ".join(readers)}':
                                       partial(has_readers, self, self.phase_pub, readers)})
                      if readers and self.mode == 'accelerated' else None)
@@ -128,6 +139,8 @@ class WalkingEngineNode(Node):
                                  gait_parameters_qos())
         if self.hold:
             self.create_subscription(FitnessReport, 'fitness', self._on_report, reliable_qos(10))
+            self.create_subscription(FitnessProgress, 'fitness/progress', self._on_progress,
+                                     latched_qos())
             self.steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(0.05, self._check_hold, clock=self.steady)
         if self.mode == 'accelerated':
@@ -157,7 +170,7 @@ class WalkingEngineNode(Node):
             self.get_logger().error(f'rejected gait: {exc}; keeping {self.engine.gait.gait_id}')
             return
         self.table = None
-        not_before = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        not_before = time_to_ns(msg.header.stamp)
         if not_before and self.last_frame_ns >= not_before:
             self.get_logger().warning(
                 f'gait {gait.gait_id} arrived {(self.last_frame_ns - not_before) * 1e-9:.3f} s '
@@ -172,25 +185,58 @@ class WalkingEngineNode(Node):
 
     def _on_report(self, msg: FitnessReport) -> None:
         """The current gait's report: the next gait takes over handoff_delay later."""
-        if msg.gait_id == self.latest_id:
-            t = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            self.hold_at = t + self.handoff_ns
+        self._reported(msg.gait_id, time_to_ns(msg.header.stamp))
+        self._release_hold()
+
+    def _on_progress(self, msg: FitnessProgress) -> None:
+        """The assessor's frontier, with its newest report (the report may come second)."""
+        if msg.last_report_gait_id:
+            self._reported(msg.last_report_gait_id, time_to_ns(msg.last_report_stamp))
+        upto = time_to_ns(msg.header.stamp)
+        if self.settled_ns is None or upto > self.settled_ns:
+            self.settled_ns = upto
+        if self.progress_lost:
+            self.progress_lost = False
+            self.get_logger().info('fitness/progress again: waiting for the assessor again')
+        self._release_hold()
+
+    def _reported(self, gait_id: str, stamp: int) -> None:
+        if gait_id == self.latest_id and gait_id != self.given_up:
+            self.hold_at = stamp + self.handoff_ns
+
+    def _may_step(self, ns: int) -> bool:
+        """Whether frame ``ns`` can be answered now (hold_for_next_gait)."""
+        if self.hold_at is not None:
+            return ns < self.hold_at          # the next gait takes over at hold_at
+        if self.settled_ns is None:
+            self.settled_ns = ns              # nothing can be reported before the first frame
+        # a report not out yet is stamped after settled_ns: its hold starts after this frame
+        return self.progress_lost or ns - self.handoff_ns <= self.settled_ns
 
     def _release_hold(self) -> None:
-        if self.held_frame is not None:
-            frame, self.held_frame = self.held_frame, None
+        frame = self.held_frame
+        if frame is not None and self._may_step(time_to_ns(frame.header.stamp)):
+            self.held_frame = None
             self._step(frame.header.stamp)
 
     def _check_hold(self) -> None:
-        if self.held_frame is not None and (
-                self.steady.now().nanoseconds * 1e-9 - self.held_since > self.hold_timeout):
+        if self.held_frame is None or (
+                self.steady.now().nanoseconds * 1e-9 - self.held_since <= self.hold_timeout):
+            return
+        if self.hold_at is not None:
             self.get_logger().warning(f'no next gait {self.hold_timeout} s after the report of '
                                       f'{self.latest_id}: walking on with it')
             self.hold_at = None
-            self._release_hold()
+            self.given_up = self.latest_id
+        else:
+            self.get_logger().warning(
+                f'no fitness/progress past {(self.settled_ns or 0) * 1e-9:.3f} s for '
+                f'{self.hold_timeout} s: walking on without waiting for the assessor')
+            self.progress_lost = True
+        self._release_hold()
 
     def _step(self, stamp) -> None:
-        now_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        now_ns = time_to_ns(stamp)
         self.last_frame_ns = now_ns
         while self.pending and self.pending[0][0] <= now_ns:
             self.engine.set_gait(self.pending.pop(0)[1])   # takes over at the next step start
@@ -208,15 +254,14 @@ class WalkingEngineNode(Node):
         # Lock-step: the answer to frame t carries stamp t (DESIGN.md §2).
         if self.wait_gait or self.wait_cmd or (self.gate is not None and not self.gate.is_open):
             return
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        ns = time_to_ns(msg.header.stamp)
         if ns < self.start_ns:
             self._answer_before_start(msg.header.stamp, ns)
             return
-        if self.hold_at is not None:
-            if ns >= self.hold_at:
-                self.held_frame = msg
-                self.held_since = self.steady.now().nanoseconds * 1e-9
-                return
+        if self.hold and not self._may_step(ns):
+            self.held_frame = msg
+            self.held_since = self.steady.now().nanoseconds * 1e-9
+            return
         self._step(msg.header.stamp)
 
     def _answer_before_start(self, stamp, now_ns: int) -> None:

@@ -411,3 +411,65 @@ def test_a_stream_that_never_arrived_does_not_time_out():
         if robot.results:
             break
     assert [r.status for r in robot.results] == [SENSOR_TIMEOUT]
+
+
+class _Watched(FitnessAssessor):
+    """Checks, at every call, that no result is stamped at or before ``settled`` as it stood
+    before the call (the engine's hold relies on it), and keeps the largest value seen."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.high = -math.inf
+        self.broken = []
+
+    def _watch(self, results):
+        for r in results:
+            if r.stamp <= self.high:
+                self.broken.append((r.gait_id, r.status, r.stamp, self.high))
+        self.high = max(self.high, self.settled)
+        return results
+
+    def on_phase(self, sample):
+        return self._watch(super().on_phase(sample))
+
+    def on_step(self, step):
+        return self._watch(super().on_step(step))
+
+    def on_imu(self, stamp, a):
+        return self._watch(super().on_imu(stamp, a))
+
+    def pause(self, paused, stamp=None):
+        return self._watch(super().pause(paused, stamp))
+
+
+@pytest.mark.parametrize('case', ['in_order', 'steps_late', 'imu_late', 'fall', 'pause'])
+def test_settled_never_passes_a_report_still_to_come(case):
+    """``settled`` is a promise: every result returned later carries a later stamp, however
+    late the step results or IMU samples come; and it keeps up with the inputs (it is within
+    a frame of the older input frontier whenever no window end waits for its steps)."""
+    a = _Watched()
+    robot = Robot(a)
+    assert a.settled == -math.inf
+    if case == 'in_order':
+        robot.run_until(16.5, measured=_measured, imu=_imu)
+    elif case == 'steps_late':
+        robot.run_until(17.9, measured=_measured, imu=_imu, hold_steps=True, imu_lag=40)
+        assert robot.results == [] and a.settled == pytest.approx(15.0, abs=1e-6)
+        assert a.settled < 15.0           # the window's end itself is not settled yet
+        robot.release_held()
+    elif case == 'imu_late':
+        robot.run_until(16.5, measured=_measured, imu=_imu, imu_lag=40)
+        robot.release_held()
+    elif case == 'fall':
+        robot.run_until(17.0, imu=lambda t, i: (9.81, 0.0, 0.3) if t >= 13.0 - 1e-9
+                        else (0.0, 0.0, 9.81), imu_lag=25)
+        robot.release_held()
+    else:
+        robot.run_until(16.0, measured=_measured)     # window [12, 15] complete by 15.48
+        a.pause(True, stamp=16.5)
+        robot.run_until(17.0)
+        a.pause(False, stamp=17.0)
+        robot.run_until(23.0, measured=lambda k: 0.4)
+    assert len(robot.results) >= 1 and a.broken == []
+    last = robot.stamp() - DT
+    assert a.settled == pytest.approx(last, abs=1e-6) or a.settled > last - DT

@@ -169,6 +169,51 @@ def test_report_matches_the_core(ros, start_node):
     _same(d.reports[0], want[0])
 
 
+def test_progress_follows_the_core_and_names_the_newest_report(ros, start_node):
+    """fitness/progress (the engine's hold): each message's stamp is a value the core's
+    ``settled`` took on the same inputs; at least progress_period (0.1 s) apart unless a
+    report went out; after the report it names it (gait id, stamp); the last one is within
+    progress_period of the last frame (5.992 s); and the topic is latched (this reader joins
+    after the stream has ended and still gets the newest)."""
+    from aibo_gait_ros.conversions import stamp_to_float
+    from aibo_gait_ros.msg import FitnessProgress
+    from aibo_gait_ros.nodes._common import latched_qos
+    proc = start_node('fitness_assessor')
+    d = Driver(ros)
+    d.connect(proc)
+    ev = stream(6.0)
+    a = FitnessAssessor(FitnessConfig())
+    settled = set()
+    for kind, obj in ev:
+        {'phase': a.on_phase, 'step': a.on_step, 'imu': lambda o: a.on_imu(*o)}[kind](obj)
+        if a.settled > -math.inf:
+            settled.add(round(a.settled * 1e9))
+    got: list = []
+    n = ros.node('progress_reader')
+    sub = n.create_subscription(FitnessProgress, 'fitness/progress', got.append, 1000)
+    assert ros.spin_until(lambda: sub.get_publisher_count() > 0, 10.0)
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports and got and stamp_to_float(
+        got[-1].header.stamp) > 5.85, 10.0), proc.output()
+    ros.spin_for(0.3)
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
+    assert set(stamps) <= settled
+    assert stamps == sorted(stamps)
+    report_ns = d.reports[0].header.stamp.sec * 10**9 + d.reports[0].header.stamp.nanosec
+    named = [m for m in got if m.last_report_gait_id == 'g1']
+    assert named and all(m.last_report_stamp.sec * 10**9 + m.last_report_stamp.nanosec
+                         == report_ns for m in named)
+    before = [s for s, m in zip(stamps, got) if not m.last_report_gait_id]
+    assert all(b - a >= 100_000_000 for a, b in zip(before, before[1:]))
+    assert all(s < report_ns for s in before)       # none passed the report before it was out
+    assert 5.892 - 1e-9 <= stamps[-1] * 1e-9 <= 5.992 + 1e-9
+    late: list = []
+    ros.node('late_progress_reader').create_subscription(FitnessProgress, 'fitness/progress',
+                                                         late.append, latched_qos())
+    assert ros.spin_until(lambda: late, 10.0)
+    assert late[-1].header.stamp == got[-1].header.stamp
+
+
 @pytest.mark.parametrize('executor', ['single_threaded', 'events'])
 def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node, executor):
     """Pause at 3.52 s, release at 4.48 s: no report for the first attempt; the attempt

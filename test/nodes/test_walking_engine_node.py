@@ -87,3 +87,76 @@ def test_frames_before_start_time_do_not_advance_the_gait(ros, start_node):
     assert p0.step_index == 0 and p0.step_start
     later = [c for c in f.commands if stamp_ns(c.header.stamp) > 400_000_000]
     assert any(list(c.position) != list(first.position) for c in later)   # it walks on
+
+
+def _progress(settled_ns: int, report_id: str = '', report_ns: int = 0):
+    from aibo_gait_ros.msg import FitnessProgress
+    m = FitnessProgress(last_report_gait_id=report_id)
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(settled_ns, 10**9)
+    m.last_report_stamp.sec, m.last_report_stamp.nanosec = divmod(report_ns, 10**9)
+    return m
+
+
+def _last_settles_at(ros, f, want_ns: int) -> bool:
+    """The last answered frame reaches ``want_ns`` and then nothing more is answered."""
+    if not ros.spin_until(lambda: f.commands and stamp_ns(f.commands[-1].header.stamp)
+                          >= want_ns, 20.0):
+        return False
+    ros.spin_for(0.5)
+    return stamp_ns(f.commands[-1].header.stamp) == want_ns
+
+
+def test_hold_waits_for_the_assessor_and_for_the_next_gait(ros, start_node):
+    """hold_for_next_gait with handoff_delay 0.2 s: sim time never runs more than 0.2 s past
+    the assessor's fitness/progress, whenever its report comes (the assessor's frontier in
+    the core is FitnessAssessor.settled), and stops at the report's stamp + 0.2 s until the
+    next gait has arrived. The engine's first frame (0 s) counts as settled."""
+    from aibo_gait_ros.nodes._common import latched_qos
+    from aibo_gait_ros.msg import FitnessProgress
+    engine = start_node('walking_engine', ros_args=[
+        '-p', 'hold_for_next_gait:=true', '-p', 'handoff_delay:=0.2', '-p', 'hold_timeout:=30.0'])
+    node = ros.node('assessor_stand_in')
+    prog = node.create_publisher(FitnessProgress, 'fitness/progress', latched_qos())
+    gaits = node.create_publisher(GaitParameters, 'gait_parameters', gait_parameters_qos())
+    f = FakeFrames(ros)
+    assert _last_settles_at(ros, f, 200_000_000), engine.output()     # 0 + 0.2 s
+    prog.publish(_progress(504_000_000))
+    assert _last_settles_at(ros, f, 704_000_000), engine.output()     # 0.504 + 0.2 s
+    # the report of the current gait at 0.8 s: the next gait takes over at 1.0 s, so frame
+    # 0.992 is the last before it, though progress alone would allow 1.2 s
+    prog.publish(_progress(1_000_000_000, 'ers7_initial', 800_000_000))
+    assert _last_settles_at(ros, f, 992_000_000), engine.output()
+    nxt = gait_to_msg(load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml'))
+    nxt.gait_id = 'run/g0/i1/a0'
+    nxt.header.stamp.sec = 1
+    gaits.publish(nxt)
+    assert _last_settles_at(ros, f, 1_200_000_000), engine.output()   # progress 1.0 + 0.2 s
+    prog.publish(_progress(3_000_000_000))               # on to the new gait's first step
+    assert _last_settles_at(ros, f, 3_200_000_000), engine.output()
+    ids = [p.gait_id for p in f.phases]
+    assert 'run/g0/i1/a0' in ids
+    first_new = next(p for p in f.phases if p.gait_id == 'run/g0/i1/a0')
+    assert stamp_ns(first_new.header.stamp) >= 1_000_000_000 and first_new.step_start
+    assert 'walking on' not in engine.output()
+
+
+def test_hold_without_assessor_progress_walks_on_after_hold_timeout(ros, start_node):
+    """No fitness/progress at all: the engine stops at 0.2 s (handoff_delay past its first
+    frame), says so after hold_timeout (1 s steady) and walks on; progress that comes back
+    makes it wait again."""
+    engine = start_node('walking_engine', ros_args=[
+        '-p', 'hold_for_next_gait:=true', '-p', 'handoff_delay:=0.2', '-p', 'hold_timeout:=1.0'])
+    f = FakeFrames(ros)
+    assert ros.spin_until(lambda: f.commands and stamp_ns(f.commands[-1].header.stamp)
+                          >= 200_000_000, 20.0), engine.output()
+    assert ros.spin_until(lambda: stamp_ns(f.commands[-1].header.stamp) >= 1_000_000_000,
+                          20.0), engine.output()
+    assert 'no fitness/progress past 0.000 s for 1.0 s' in engine.output()
+    from aibo_gait_ros.msg import FitnessProgress
+    from aibo_gait_ros.nodes._common import latched_qos
+    prog = ros.node('assessor_stand_in').create_publisher(FitnessProgress, 'fitness/progress',
+                                                          latched_qos())
+    t = stamp_ns(f.commands[-1].header.stamp)
+    prog.publish(_progress(t + 2_000_000_000))
+    assert ros.spin_until(lambda: 'waiting for the assessor again' in engine.output(), 20.0)
+    assert _last_settles_at(ros, f, t + 2_200_000_000), engine.output()
