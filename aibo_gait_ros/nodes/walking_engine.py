@@ -125,6 +125,7 @@ class WalkingEngineNode(Node):
         self.settled_ns: int | None = None  # fitness/progress: every report up to it is out
         self.progress_lost = False          # hold_timeout without progress: do not wait for it
         self.given_up: str | None = None    # the gait whose hold for a successor timed out
+        self._first_targets = None          # before start_time: the first frame's targets
 
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
@@ -157,7 +158,10 @@ class WalkingEngineNode(Node):
             self.get_logger().warning(f'ignored cmd_vel with non-finite values {v.tolist()}',
                                       throttle_duration_sec=1.0)
             return
-        self.request = (float(v[0]), float(v[1]), float(v[2]))
+        request = (float(v[0]), float(v[1]), float(v[2]))
+        if request != self.request:
+            self._first_targets = None
+        self.request = request
         self.last_cmd_time = self.get_clock().now()
         self.engine.set_request(*self.request)
         self.wait_cmd = False
@@ -176,6 +180,7 @@ class WalkingEngineNode(Node):
                 f'gait {gait.gait_id} arrived {(self.last_frame_ns - not_before) * 1e-9:.3f} s '
                 f'of sim time after its take-over stamp: this switch is not reproducible')
         self.pending.append((not_before, gait))
+        self._first_targets = None
         self.latest_id = gait.gait_id
         self.hold_at = None
         self.wait_gait = False
@@ -265,14 +270,16 @@ class WalkingEngineNode(Node):
         self._step(msg.header.stamp)
 
     def _answer_before_start(self, stamp, now_ns: int) -> None:
-        """The first frame's targets (on a copy of the engine: its gait clock has not started)."""
-        first = copy.deepcopy(self.engine)
-        for not_before, gait in self.pending:
-            if not_before <= self.start_ns:
-                first.set_gait(gait)
-        out = first.step()
+        """The first frame's targets, computed on a copy of the engine (its gait clock has not
+        started) once per request and gait set: a new cmd_vel or gait computes them anew."""
+        if self._first_targets is None:
+            first = copy.deepcopy(self.engine)
+            for not_before, gait in self.pending:
+                if not_before <= self.start_ns:
+                    first.set_gait(gait)
+            self._first_targets = first.step().joint_targets
         self.last_frame_ns = now_ns
-        self.cmd_pub.publish(joint_command_msg(out.joint_targets, JOINT_NAMES, stamp=stamp))
+        self.cmd_pub.publish(joint_command_msg(self._first_targets, JOINT_NAMES, stamp=stamp))
 
     def _on_timer(self) -> None:
         self._step(float_to_stamp(self.get_clock().now().nanoseconds * 1e-9))
