@@ -168,20 +168,23 @@ def _node_pid(params_file: Path) -> int | None:
     return None
 
 
-def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id):
-    """kill -9 of the odometry estimator mid-run: the supervisor restarts it, the run ends."""
+@pytest.mark.parametrize('node', ['odometry_estimator', 'fitness_assessor'])
+def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
+    """kill -9 of a node mid-run: the supervisor restarts it, the run ends with every
+    evaluation told. The fitness assessor too: the engine holds sim time on its
+    fitness/progress, and walks on after hold_timeout until the new process reports again."""
     out = tmp_path / 'kill'
     p = learn(out, '--evaluations', '4', '--population', '4', '--no-final',
               domain_id=domain_id, wait=False)
     _wait_rows(out, 1, p, 240.0)
-    pid = _node_pid(out / 'params' / 'odometry_estimator.yaml')
+    pid = _node_pid(out / 'params' / f'{node}.yaml')
     assert pid is not None
     os.kill(pid, signal.SIGKILL)
     text, _ = p.communicate(timeout=300)
     assert p.returncode == 0, text[-3000:]
     assert len(told(history(out))) == 4
     log = (out / 'supervisor.log').read_text()
-    assert 'odometry_estimator exited with code -9; restarting' in log
+    assert f'{node} exited with code -9; restarting' in log
 
 
 def test_two_robots_under_one_manager(tmp_path, domain_id):
