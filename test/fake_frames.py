@@ -5,12 +5,9 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from aibo_gait_ros.conversions import time_to_ns as stamp_ns  # the engine tests import it here
 from aibo_gait_ros.core.robot import JOINT_NAMES
 from aibo_gait_ros.msg import StepPhase
-
-
-def stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class FakeFrames:

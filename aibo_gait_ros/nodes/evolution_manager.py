@@ -14,7 +14,7 @@ from rclpy.node import Node
 from builtin_interfaces.msg import Time
 
 from aibo_gait_ros.conversions import (float_to_stamp, genes_to_gait_msg, msg_to_report,
-                                       status_to_msg)
+                                       stamp_to_float, status_to_msg)
 from aibo_gait_ros.core.manager import (
     EvolutionManager, ManagerError, ManagerSettings, RunFiles, build_optimizer, seed_genes,
 )
@@ -215,7 +215,7 @@ class EvolutionManagerNode(Node):
         # The robot's sim time at the report: the next individual takes over handoff_delay
         # later (the engine switches at the first step start from the message's stamp), so
         # a learning run switches gaits at the same sim time in every run.
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_to_float(msg.header.stamp)
         self._robot_time[robot] = max(t, self._robot_time.get(robot, 0.0))
         # A Ctrl-C may interrupt this callback between telling the optimizer and writing the
         # history row: then close() must not checkpoint that half-done state (the checkpoint

@@ -175,7 +175,7 @@ def test_progress_follows_the_core_and_names_the_newest_report(ros, start_node):
     report went out; after the report it names it (gait id, stamp); the last one is within
     progress_period of the last frame (5.992 s); and the topic is latched (this reader joins
     after the stream has ended and still gets the newest)."""
-    from aibo_gait_ros.conversions import stamp_to_float
+    from aibo_gait_ros.conversions import stamp_to_float, time_to_ns
     from aibo_gait_ros.msg import FitnessProgress
     from aibo_gait_ros.nodes._common import latched_qos
     proc = start_node('fitness_assessor')
@@ -196,13 +196,12 @@ def test_progress_follows_the_core_and_names_the_newest_report(ros, start_node):
     assert ros.spin_until(lambda: d.reports and got and stamp_to_float(
         got[-1].header.stamp) > 5.85, 10.0), proc.output()
     ros.spin_for(0.3)
-    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
+    stamps = [time_to_ns(m.header.stamp) for m in got]
     assert set(stamps) <= settled
     assert stamps == sorted(stamps)
-    report_ns = d.reports[0].header.stamp.sec * 10**9 + d.reports[0].header.stamp.nanosec
+    report_ns = time_to_ns(d.reports[0].header.stamp)
     named = [m for m in got if m.last_report_gait_id == 'g1']
-    assert named and all(m.last_report_stamp.sec * 10**9 + m.last_report_stamp.nanosec
-                         == report_ns for m in named)
+    assert named and all(time_to_ns(m.last_report_stamp) == report_ns for m in named)
     before = [s for s, m in zip(stamps, got) if not m.last_report_gait_id]
     assert all(b - a >= 100_000_000 for a, b in zip(before, before[1:]))
     assert all(s < report_ns for s in before)       # none passed the report before it was out

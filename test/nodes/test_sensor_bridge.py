@@ -11,14 +11,11 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
+from aibo_gait_ros.conversions import time_to_ns
 from aibo_gait_ros.core.robot import JOINT_NAMES, load_robot
 from aibo_gait_ros.core.sim import standing_pose
 
 NS_PER_FRAME = 8_000_000     # DESIGN.md §2: one frame every 8 ms of sim time
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class Answerer:
@@ -33,7 +30,7 @@ class Answerer:
         self.override = None          # callable(frame_index) -> JointState | None
         self.pub = self.node.create_publisher(JointState, 'joint_commands', 10)
         self.node.create_subscription(JointState, 'joint_states', self._on_frame, 50)
-        self.node.create_subscription(Clock, 'clock', lambda m: self.clock.append(_ns(m.clock)), 50)
+        self.node.create_subscription(Clock, 'clock', lambda m: self.clock.append(time_to_ns(m.clock)), 50)
 
     def _on_frame(self, msg: JointState) -> None:
         self.frames.append(msg)
@@ -55,7 +52,7 @@ def test_accelerated_lockstep_frames_8ms_apart(ros, start_node):
     # The bridge's first frame may be published before we subscribed: then it waits for
     # the 3 s timeout once, and from then on runs in lock-step with our answers.
     assert ros.spin_until(lambda: len(a.frames) >= 150, 30.0), bridge.output()
-    stamps = [_ns(f.header.stamp) for f in a.frames[-120:]]
+    stamps = [time_to_ns(f.header.stamp) for f in a.frames[-120:]]
     assert all(b - s == NS_PER_FRAME for s, b in zip(stamps, stamps[1:])), stamps[:10]
     assert set(stamps[:-1]) <= set(a.clock)            # every frame's time was on `clock`
     # Stop answering: sim time is frozen (nothing for 1 s, well under the 3 s timeout).
@@ -118,7 +115,7 @@ def test_clock_and_back_switch_periods(ros, start_node):
     a.answer = False                 # sim time stops: the last frames' messages arrive
     ros.spin_for(0.5)
     # from the restart on the first command (sim time 10 s): before it the bridge ran free
-    frames = {_ns(f.header.stamp) for f in a.frames} & set(range(10 * 10**9, 10**12, NS_PER_FRAME))
+    frames = {time_to_ns(f.header.stamp) for f in a.frames} & set(range(10 * 10**9, 10**12, NS_PER_FRAME))
     clock = [c for c in a.clock if min(frames) <= c <= max(frames)]
     assert set(clock) <= frames
     assert all(b - c == 5 * NS_PER_FRAME for c, b in zip(clock, clock[1:])), clock[:10]
@@ -192,4 +189,4 @@ def test_realtime_mode_streams_at_wall_clock_without_commands(ros, start_node):
     assert 20 <= len(frames) - n0 <= 250
     assert clock == []
     now = node.get_clock().now().nanoseconds
-    assert abs(now - _ns(frames[-1].header.stamp)) < 5e9       # wall-clock stamps, not sim time
+    assert abs(now - time_to_ns(frames[-1].header.stamp)) < 5e9       # wall-clock stamps, not sim time
