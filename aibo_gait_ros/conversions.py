@@ -11,6 +11,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 
+from aibo_gait_ros.cdr import CdrTemplate, TemplateCache
 from aibo_gait_ros.core.errors import GaitParameterError
 from aibo_gait_ros.core.schema import GaitSchema, GaitSet, load_schema, validate_gait
 from aibo_gait_ros.msg import GaitParameters
@@ -121,6 +122,9 @@ class FrameMessages:
         self.imu.angular_velocity_covariance[0] = -1.0     # the Aibo has no gyroscope
         self.odo = Odometry()
         self.odo.header.frame_id, self.odo.child_frame_id = 'field', frame_id
+        self._templates: TemplateCache | None = None
+        self._layout: tuple[int, int] | None = None
+        self._switch: dict[bool, bytes] = {}
 
     def fill(self, frame, *, stamp: Time) -> dict:
         from std_msgs.msg import Bool
@@ -148,6 +152,40 @@ class FrameMessages:
             tw.linear.x, tw.linear.y, tw.angular.z = float(v[0]), float(v[1]), float(v[2])
             out['ground_truth/odom'] = odo
         return out
+
+    def serialize(self, frame, *, stamp: Time) -> dict[str, bytes]:
+        """:meth:`fill`'s messages as CDR bytes (aibo_gait_ros.cdr: a third of the CPU of
+        publishing the objects); the templates are made from the first frame's messages and
+        again whenever the number of joints or paws changes."""
+        if self._templates is None:
+            self._templates = TemplateCache(self._build_templates, size=2)
+        n = (len(frame.joint_positions), len(frame.paw_contacts))
+        t = self._templates.get(n) if n == self._layout else self._relayout(frame, stamp, n)
+        st = (stamp.sec, stamp.nanosec)
+        out = {'joint_states': t['joint_states'].pack(st, frame.joint_positions),
+               'foot_contacts': t['foot_contacts'].pack(st, frame.paw_contacts),
+               'imu': t['imu'].pack(st, frame.acceleration),
+               'back_switch': self._switch[bool(frame.back_switch)]}
+        truth = getattr(frame, 'truth', None) if self.ground_truth else None
+        if truth is not None:
+            q, v = truth.orientation, truth.twist
+            out['ground_truth/odom'] = t['ground_truth/odom'].pack(
+                st, (*truth.position, q[1], q[2], q[3], q[0]), (v[0], v[1], 0.0, 0.0, 0.0, v[2]))
+        return out
+
+    def _relayout(self, frame, stamp: Time, n: tuple[int, int]) -> dict:
+        self.fill(frame, stamp=Time())        # the message objects get the new lengths
+        self._layout = n
+        return self._templates.get(n)        # type: ignore[union-attr]
+
+    def _build_templates(self, _key) -> dict:
+        from std_msgs.msg import Bool
+        self._switch = {v: CdrTemplate(Bool(data=v), ()).pack() for v in (False, True)}
+        return {'joint_states': CdrTemplate(self.js, ('header.stamp', 'position')),
+                'foot_contacts': CdrTemplate(self.fc, ('header.stamp', 'contact')),
+                'imu': CdrTemplate(self.imu, ('header.stamp', 'linear_acceleration')),
+                'ground_truth/odom': CdrTemplate(self.odo, ('header.stamp', 'pose.pose',
+                                                            'twist.twist'))}
 
 
 def frame_to_msgs(frame, *, stamp: Time, joint_names: Sequence[str], legs: Sequence[str],
@@ -185,10 +223,53 @@ def step_phase_msg(out, *, stamp: Time):
     return m
 
 
+
+class EngineMessages:
+    """The walking engine's per-frame ``joint_commands`` and ``step_phase`` as CDR bytes,
+    equal to :func:`joint_command_msg` and :func:`step_phase_msg` (aibo_gait_ros.cdr); one
+    step_phase template per gait id (its length moves the fields after it)."""
+
+    def __init__(self, joint_names: Sequence[str]) -> None:
+        self._names = list(joint_names)
+        self._command: CdrTemplate | None = None
+        self._n = -1
+        self._phase = TemplateCache(self._phase_template, size=4)
+
+    def command(self, targets: Sequence[float], *, stamp: Time) -> bytes:
+        if len(targets) != self._n:     # (stamp may be a CdrReader view: not put in a msg)
+            self._command = CdrTemplate(joint_command_msg(targets, self._names, stamp=Time()),
+                                        ('header.stamp', 'position'))
+            self._n = len(targets)
+        return self._command.pack((stamp.sec, stamp.nanosec), targets)   # type: ignore[union-attr]
+
+    @staticmethod
+    def _phase_template(gait_id: str) -> CdrTemplate:
+        from aibo_gait_ros.msg import StepPhase
+        return CdrTemplate(StepPhase(gait_id=gait_id), ('header.stamp', 'step_index', 'phase',
+                                                        'step_start', 'requested', 'executed'))
+
+    def phase(self, out, *, stamp: Time) -> bytes:
+        r, e = out.requested, out.executed
+        return self._phase.get(out.gait_id).pack(
+            (stamp.sec, stamp.nanosec), int(out.step_index) & 0xFFFFFFFF, float(out.phase),
+            bool(out.step_start), (r[0], r[1], 0.0, 0.0, 0.0, r[2]),
+            (e[0], e[1], 0.0, 0.0, 0.0, e[2]))
+
+
 # --- odometry and fitness (odometry_estimator, fitness_assessor) ----------------------------
 
 class InputMessageError(ValueError):
     """A sensor message that cannot be used (wrong lengths, unknown names, NaN); says why."""
+
+
+#: the fields each reader of a per-frame topic takes (nodes/_common.subscribe_fields): what
+#: the conversion below it reads
+JOINT_STATE_FIELDS = ('header.stamp', 'name', 'position')
+FOOT_CONTACTS_FIELDS = ('header.stamp', 'names', 'contact')
+STEP_PHASE_FIELDS = ('header.stamp', 'gait_id', 'step_index', 'phase', 'step_start',
+                     'requested', 'executed')
+IMU_FIELDS = ('header.stamp', 'linear_acceleration')
+STAMP_FIELDS = ('header.stamp',)
 
 
 def joint_state_to_angles(msg, needed: Sequence[str]) -> dict[str, float]:

@@ -23,7 +23,7 @@ from std_msgs.msg import Bool
 from aibo_gait_ros.conversions import time_to_ns, twist_to_array
 from aibo_gait_ros.core.truth import TruthRecord, TruthSpeed
 from aibo_gait_ros.msg import EvolutionStatus, StepPhase
-from aibo_gait_ros.nodes._common import reliable_qos
+from aibo_gait_ros.nodes._common import reliable_qos, subscribe_fields
 
 TRUTH_FIELDS = ('robot', 'gait_id', 'truth_x', 'truth_y', 'truth_theta', 'frames', 'start', 'end')
 
@@ -80,9 +80,11 @@ class LearnMonitor:
         self.robots = [_Robot(ns, self._write) for ns in namespaces]
         q = reliable_qos(250)
         for r in self.robots:
-            self.node.create_subscription(StepPhase, _topic(r.ns, 'step_phase'), r.on_phase, q)
-            self.node.create_subscription(Odometry, _topic(r.ns, 'ground_truth/odom'),
-                                          r.on_truth, q)
+            # two messages a frame: read only the fields used (nodes/_common.subscribe_fields)
+            subscribe_fields(self.node, StepPhase, _topic(r.ns, 'step_phase'), r.on_phase, q,
+                             ('header.stamp', 'gait_id'))
+            subscribe_fields(self.node, Odometry, _topic(r.ns, 'ground_truth/odom'),
+                             r.on_truth, q, ('header.stamp', 'twist.twist'))
             self.node.create_subscription(Bool, _topic(r.ns, 'back_switch'), r.on_switch, q)
         from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
         self.node.create_subscription(

@@ -131,13 +131,37 @@ def has_readers(node: Node, writer, names: Sequence[str]) -> bool:
             and writer.get_subscription_count() >= len(infos))
 
 
+def subscribe_fields(node: Node, msg_type, topic: str, callback, qos, fields: Sequence[str]):
+    """A raw subscription whose ``callback`` gets a view of only ``fields`` of each message
+    (aibo_gait_ros.cdr.CdrReader: a few µs instead of rclpy's 70–230 µs message object per
+    per-frame message). The view has the message's attribute paths for those fields, so the
+    conversions read it as they read a message. Bytes that cannot be read are skipped with a
+    warning (at most one a second)."""
+    from aibo_gait_ros.cdr import CdrError, CdrReader
+    reader = CdrReader(msg_type, fields)
+
+    def on_bytes(data: bytes) -> None:
+        try:
+            view = reader.read(data)
+        except CdrError as exc:
+            node.get_logger().warning(f'{topic}: skipped a message: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        callback(view)
+    return node.create_subscription(msg_type, topic, on_bytes, qos, raw=True)
+
+
 def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *, writer,
                              readers: Sequence[str],
-                             delivered: dict[str, Callable[[], bool]]) -> None:
+                             delivered: dict[str, Callable[[], bool]],
+                             fields: Sequence[str] | None = None) -> None:
     """Subscribe to ``topic`` now (no ``readers``), or through a :class:`StartGate` once the
     node's ``writer`` is read by the nodes named in ``readers`` (:func:`has_readers`) and every
-    input named in ``delivered`` has delivered a message (the learn graph's start-up order)."""
-    subscribe = partial(node.create_subscription, msg_type, topic, callback, qos)
+    input named in ``delivered`` has delivered a message (the learn graph's start-up order).
+    With ``fields``, the subscription is :func:`subscribe_fields`'s."""
+    subscribe = (partial(node.create_subscription, msg_type, topic, callback, qos)
+                 if fields is None else
+                 partial(subscribe_fields, node, msg_type, topic, callback, qos, fields))
     if not readers:
         subscribe()
         return

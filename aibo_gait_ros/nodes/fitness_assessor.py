@@ -12,15 +12,16 @@ from rclpy.task import Future
 from sensor_msgs.msg import Imu
 from std_srvs.srv import SetBool
 
-from aibo_gait_ros.conversions import (InputMessageError, fitness_result_to_msg,
-                                       float_to_stamp, imu_to_acceleration, msg_to_step_result,
+from aibo_gait_ros.conversions import (IMU_FIELDS, STEP_PHASE_FIELDS, InputMessageError,
+                                       fitness_result_to_msg, float_to_stamp,
+                                       imu_to_acceleration, msg_to_step_result,
                                        stamp_to_float, step_phase_to_sample)
 from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
                                StepPhase)
 from aibo_gait_ros.nodes._common import (EXECUTORS, declare_readers, latched_qos, reliable_qos,
-                                         run_node, subscribe_when_connected)
+                                         run_node, subscribe_fields, subscribe_when_connected)
 
 
 class FitnessAssessorNode(Node):
@@ -124,12 +125,13 @@ class FitnessAssessorNode(Node):
         self._progress_sent = -math.inf
         self._last_report = ('', 0.0)
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
-        self.create_subscription(Imu, 'imu', self._on_imu, qos)
+        subscribe_fields(self, Imu, 'imu', self._on_imu, qos, IMU_FIELDS)
         subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
                                  writer=self._pub,
                                  readers=declare_readers(self),
                                  delivered={'an imu sample':
-                                            lambda: 'imu' not in self._assessor.never_seen})
+                                            lambda: 'imu' not in self._assessor.never_seen},
+                                 fields=STEP_PHASE_FIELDS)
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge

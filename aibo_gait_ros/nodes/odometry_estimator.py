@@ -10,10 +10,11 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from aibo_gait_ros.conversions import (InputMessageError, foot_contacts_to_bools,
-                                       joint_state_to_angles, odom_state_to_msg,
-                                       stamp_to_float, step_phase_to_sample,
-                                       step_result_to_msg)
+from aibo_gait_ros.conversions import (FOOT_CONTACTS_FIELDS, JOINT_STATE_FIELDS,
+                                       STEP_PHASE_FIELDS, InputMessageError,
+                                       foot_contacts_to_bools, joint_state_to_angles,
+                                       odom_state_to_msg, stamp_to_float,
+                                       step_phase_to_sample, step_result_to_msg)
 from aibo_gait_ros.core.errors import AiboGaitError, OdometryError
 from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstimator,
@@ -22,7 +23,7 @@ from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
 from aibo_gait_ros.nodes._common import (declare_readers, reliable_qos, run_node,
-                                         subscribe_when_connected)
+                                         subscribe_fields, subscribe_when_connected)
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
 
@@ -146,13 +147,15 @@ class OdometryEstimatorNode(Node):
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', 10)
         self._delivered = {'joint_states': False, 'foot_contacts': False}
-        self.create_subscription(JointState, 'joint_states', self._on_joints, qos)
-        self.create_subscription(FootContacts, 'foot_contacts', self._on_contacts, qos)
+        subscribe_fields(self, JointState, 'joint_states', self._on_joints, qos,
+                         JOINT_STATE_FIELDS)
+        subscribe_fields(self, FootContacts, 'foot_contacts', self._on_contacts, qos,
+                         FOOT_CONTACTS_FIELDS)
         subscribe_when_connected(
             self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
             readers=declare_readers(self),
             delivered={f'a {topic} message': partial(self._delivered.get, topic)
-                       for topic in self._delivered})
+                       for topic in self._delivered}, fields=STEP_PHASE_FIELDS)
         self.get_logger().info(
             f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {segmentation}, '
             f'odom from {self._config.odom_source}')

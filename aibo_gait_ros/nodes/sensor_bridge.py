@@ -14,7 +14,8 @@ from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
-from aibo_gait_ros.conversions import FrameMessages, float_to_stamp, time_to_ns
+from aibo_gait_ros.conversions import (JOINT_STATE_FIELDS, FrameMessages, float_to_stamp,
+                                       time_to_ns)
 from aibo_gait_ros.core.backend import create_backend
 from aibo_gait_ros.core.bridge import (START_TIME, EdgeDetector, LockStep, SimBridgeOptions,
                                        sim_backend_kwargs)
@@ -22,7 +23,7 @@ from aibo_gait_ros.core.errors import BackendError
 from aibo_gait_ros.core.joints import JointCommandError, validate_command
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, load_robot
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts
-from aibo_gait_ros.nodes._common import reliable_qos, run_node
+from aibo_gait_ros.nodes._common import reliable_qos, run_node, subscribe_fields
 
 CLOCK_MODES = ('accelerated', 'realtime')
 
@@ -138,7 +139,8 @@ class SensorBridge(Node):
                                         ground_truth=self.publish_truth)
         self.clock_pub = (self.create_publisher(ClockMsg, 'clock', reliable_qos(10))
                           if self.mode == 'accelerated' else None)
-        self.create_subscription(JointState, 'joint_commands', self._on_command, reliable_qos(10))
+        subscribe_fields(self, JointState, 'joint_commands', self._on_command, reliable_qos(10),
+                         JOINT_STATE_FIELDS)
         self.edge_pub = self.create_publisher(BackSwitchEdge, 'back_switch/edge', reliable_qos(10))
         self.pause_client = self.create_client(SetBool, 'fitness_assessor/pause')
         self.pause_queue: deque[bool] = deque()
@@ -178,7 +180,7 @@ class SensorBridge(Node):
                                            or sim_t < self.next_clock - self.clock_period):
             self.clock_pub.publish(ClockMsg(clock=stamp))
             self.next_clock = sim_t + self.clock_period - 1e-9
-        msgs = self.frame_msgs.fill(frame, stamp=stamp)
+        msgs = self.frame_msgs.serialize(frame, stamp=stamp)
         pressed = bool(frame.back_switch)
         if pressed == self.last_switch and sim_t < self.next_switch:
             del msgs['back_switch']

@@ -10,8 +10,8 @@ from geometry_msgs.msg import Twist
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from aibo_gait_ros.conversions import (float_to_stamp, joint_command_msg, msg_to_gait,
-                                       step_phase_msg, time_to_ns, twist_to_array)
+from aibo_gait_ros.conversions import (STAMP_FIELDS, EngineMessages, float_to_stamp,
+                                       msg_to_gait, time_to_ns, twist_to_array)
 from aibo_gait_ros.core.engine import WalkingEngine
 from aibo_gait_ros.core.errors import AiboGaitError, GaitParameterError
 from aibo_gait_ros.core.gait_table import load_gait_table
@@ -20,7 +20,7 @@ from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, load_robot
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import FitnessProgress, FitnessReport, GaitParameters, StepPhase
 from aibo_gait_ros.nodes._common import (StartGate, declare_readers, has_readers, latched_qos,
-                                         reliable_qos, run_node)
+                                         reliable_qos, run_node, subscribe_fields)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -130,6 +130,7 @@ class WalkingEngineNode(Node):
         self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
+        self.out_msgs = EngineMessages(JOINT_NAMES)     # both published as CDR bytes
         self.start_ns = int(round(float(p('start_time', 0.0).value) * 1e9))
         readers = declare_readers(self)
         self.gate = (StartGate(self, {f'step_phase read by {", ".join(readers)}':
@@ -145,7 +146,8 @@ class WalkingEngineNode(Node):
             self.steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(0.05, self._check_hold, clock=self.steady)
         if self.mode == 'accelerated':
-            self.create_subscription(JointState, 'joint_states', self._on_frame, reliable_qos(10))
+            subscribe_fields(self, JointState, 'joint_states', self._on_frame, reliable_qos(10),
+                             STAMP_FIELDS)
         else:
             self.create_timer(FRAME_DT, self._on_timer,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -252,8 +254,8 @@ class WalkingEngineNode(Node):
         out = self.engine.step()
         if self.table is not None and out.step_start:
             self.engine.set_gait(self.table.gait_for(self.request))
-        self.cmd_pub.publish(joint_command_msg(out.joint_targets, JOINT_NAMES, stamp=stamp))
-        self.phase_pub.publish(step_phase_msg(out, stamp=stamp))
+        self.cmd_pub.publish(self.out_msgs.command(out.joint_targets, stamp=stamp))
+        self.phase_pub.publish(self.out_msgs.phase(out, stamp=stamp))
 
     def _on_frame(self, msg: JointState) -> None:
         # Lock-step: the answer to frame t carries stamp t (DESIGN.md §2).
@@ -279,7 +281,7 @@ class WalkingEngineNode(Node):
                     first.set_gait(gait)
             self._first_targets = first.step().joint_targets
         self.last_frame_ns = now_ns
-        self.cmd_pub.publish(joint_command_msg(self._first_targets, JOINT_NAMES, stamp=stamp))
+        self.cmd_pub.publish(self.out_msgs.command(self._first_targets, stamp=stamp))
 
     def _on_timer(self) -> None:
         self._step(float_to_stamp(self.get_clock().now().nanoseconds * 1e-9))

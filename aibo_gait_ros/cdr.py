@@ -1,0 +1,371 @@
+"""Pre-serialized messages for the per-frame topics: publish bytes, not message objects.
+
+Measured on this machine kind (2 readers in other processes, Fast DDS over shared memory):
+``Publisher.publish`` of a JointState object costs 80–105 µs of CPU, of an Odometry 100–130 µs;
+the same message as CDR bytes (``publish`` hands ``bytes`` to ``publish_raw``) 22–32 µs, and
+``rclpy.serialization.serialize_message`` alone 30–45 µs. The bridge publishes four messages a
+frame and the engine two, so in the learn graph ``publish`` was half of both nodes' CPU
+(py-spy, docs/NOTES-learn.md "Where the graph's CPU goes").
+
+A :class:`CdrTemplate` is one message serialized once (XCDR1, little endian: the 4-byte
+encapsulation header, then every field aligned to its own size counted from after the header,
+strings as uint32 length with the NUL, sequences as uint32 count). It records where each field
+landed, so that the fields that change from frame to frame — stamps, joint angles, contacts,
+twists — are written into a copy with ``struct.pack_into`` while the rest (joint names,
+frame ids, covariances) stay as serialized. The constructor deserializes its bytes with
+``rclpy.serialization.deserialize_message`` and raises :class:`CdrError` unless that gives the
+same message back, so a layout this module gets wrong cannot reach a topic (the bytes are not
+compared with ``serialize_message``'s: Fast CDR leaves its padding bytes uninitialised); the fields named must keep their size
+(fixed-size fields, or sequences whose length does not change — a new length needs a new
+template, :class:`TemplateCache`).
+"""
+from __future__ import annotations
+
+import importlib
+import re
+import struct
+from collections import OrderedDict
+from typing import Any, Callable, Hashable, Sequence
+
+__all__ = ['CdrError', 'CdrReader', 'CdrTemplate', 'TemplateCache', 'layout']
+
+#: ROS IDL primitive -> struct code (sizes are struct's standard sizes)
+_PRIMITIVES = {
+    'boolean': '?', 'byte': 'B', 'octet': 'B', 'char': 'B', 'uint8': 'B', 'int8': 'b',
+    'uint16': 'H', 'int16': 'h', 'uint32': 'I', 'int32': 'i', 'uint64': 'Q', 'int64': 'q',
+    'float': 'f', 'double': 'd', 'float32': 'f', 'float64': 'd',
+}
+_SEQ = re.compile(r'^sequence<(.+?)(?:,\s*\d+)?>$')
+_ARRAY = re.compile(r'^(.+)\[(\d+)\]$')
+_STRING = re.compile(r'^string(?:<=\d+)?$')
+_HEADER = b'\x00\x01\x00\x00'          # CDR little endian, no options
+
+
+class CdrError(ValueError):
+    """A message this module cannot serialize as rclpy does (an unsupported field type, or
+    bytes that differ from ``serialize_message``)."""
+
+
+def _nested_type(name: str) -> type:
+    pkg, _, cls = name.partition('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), cls)
+
+
+class _Writer:
+    def __init__(self) -> None:
+        self.buf = bytearray()
+        self.fields: dict[str, tuple[int, str]] = {}   # path -> (offset, struct codes)
+        self.merged: set[str] = set()                  # paths of nested messages in fields
+        self.strings: set[str] = set()                 # paths of strings (never in fields)
+
+    def align(self, n: int) -> None:
+        self.buf.extend(b'\x00' * (-len(self.buf) % n))
+
+    def prim(self, code: str, values: Sequence[Any], path: str) -> None:
+        size = struct.calcsize('<' + code)
+        self.align(size)
+        self.fields[path] = (len(self.buf), code * len(values))
+        self.buf.extend(struct.pack(f'<{len(values)}{code}', *values))
+
+    def string(self, s: str) -> None:
+        raw = s.encode('utf-8') + b'\x00'
+        self.align(4)
+        self.buf.extend(struct.pack('<I', len(raw)))
+        self.buf.extend(raw)
+
+    def value(self, typ: str, v: Any, path: str) -> None:
+        if typ in _PRIMITIVES:
+            self.prim(_PRIMITIVES[typ], [v], path)
+        elif _STRING.match(typ):
+            self.strings.add(path)
+            self.string(v)
+        elif m := _SEQ.match(typ):
+            self.align(4)
+            self.buf.extend(struct.pack('<I', len(v)))
+            self.items(m.group(1), v, path)
+        elif m := _ARRAY.match(typ):
+            self.items(m.group(1), v, path)
+        elif '/' in typ:
+            self.message(v, path)
+        else:
+            raise CdrError(f'{path}: field type {typ!r} is not supported')
+
+    def items(self, typ: str, values: Sequence[Any], path: str) -> None:
+        if typ in _PRIMITIVES:
+            if len(values):
+                self.prim(_PRIMITIVES[typ], list(values), path)
+            else:
+                self.fields[path] = (len(self.buf), '')
+            return
+        for i, v in enumerate(values):
+            self.value(typ, v, f'{path}[{i}]')
+
+    def message(self, msg: Any, path: str = '') -> None:
+        for name, typ in msg.get_fields_and_field_types().items():
+            sub = f'{path}.{name}' if path else name
+            self.value(typ, getattr(msg, name), sub)
+            if '/' in typ and not _SEQ.match(typ) and not _ARRAY.match(typ):
+                self._merge(sub)
+
+    def _merge(self, path: str) -> None:
+        """Record a nested message as one field if its primitives lie back to back."""
+        inner = [(off, code) for p, (off, code) in self.fields.items()
+                 if p.startswith(path + '.') and p not in self.merged]
+        if not inner or any(p.startswith(path + '.') for p in self.strings):
+            return
+        inner.sort()
+        end = inner[0][0]
+        for off, code in inner:
+            if off != end:
+                return                          # padding or a string inside: not one block
+            end += struct.calcsize('<' + code)
+        self.fields[path] = (inner[0][0], ''.join(code for _, code in inner))
+        self.merged.add(path)
+
+
+def layout(msg: Any) -> tuple[bytes, dict[str, tuple[int, str]]]:
+    """``msg`` as CDR bytes (encapsulation header included) and, per field path
+    (``header.stamp``, ``position``, ``twist.twist.linear.x``), its byte offset and struct
+    codes. Nested messages whose primitives are contiguous appear as one field."""
+    w = _Writer()
+    w.message(msg)
+    body = bytes(w.buf)
+    return _HEADER + body, {p: (off + len(_HEADER), code) for p, (off, code) in w.fields.items()}
+
+
+class CdrTemplate:
+    """``msg`` serialized once; :meth:`pack` writes the ``fields`` named (in that order, each
+    given as a flat sequence of its values, a single value for a scalar) into a copy."""
+
+    def __init__(self, msg: Any, fields: Sequence[str]) -> None:
+        from rclpy.serialization import deserialize_message
+        data, where = layout(msg)
+        try:
+            back = deserialize_message(data, type(msg))
+        except Exception as e:   # noqa: BLE001 - rclpy raises plain RuntimeErrors
+            raise CdrError(f'{type(msg).__name__}: rclpy cannot read this layout: {e}') from e
+        if back != msg:
+            raise CdrError(f'{type(msg).__name__}: CDR layout differs from rclpy\'s')
+        missing = [f for f in fields if f not in where]
+        if missing:
+            raise CdrError(f'{type(msg).__name__}: no contiguous field {missing}')
+        self._data = bytearray(data)
+        self._packers: list[tuple[Callable[..., None], int, int]] = []
+        for f in fields:
+            off, code = where[f]
+            st = struct.Struct('<' + code)
+            self._packers.append((st.pack_into, off, len(code)))
+
+    def pack(self, *values: Any) -> bytes:
+        if len(values) != len(self._packers):
+            raise CdrError(f'{len(values)} values for {len(self._packers)} fields')
+        buf = self._data
+        for (pack_into, off, n), v in zip(self._packers, values):
+            if n == 1:
+                pack_into(buf, off, v)
+            else:
+                pack_into(buf, off, *v)
+        return bytes(buf)
+
+
+class TemplateCache:
+    """Templates keyed by whatever changes their layout (a gait id's length, a frame id); the
+    ``size`` most recent are kept."""
+
+    def __init__(self, build: Callable[[Hashable], CdrTemplate], size: int = 4) -> None:
+        self._build = build
+        self._size = size
+        self._cache: OrderedDict[Hashable, CdrTemplate] = OrderedDict()
+
+    def get(self, key: Hashable) -> CdrTemplate:
+        t = self._cache.get(key)
+        if t is None:
+            t = self._cache[key] = self._build(key)
+            while len(self._cache) > self._size:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+        return t
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading: the fields a callback needs, without building the message object
+# ---------------------------------------------------------------------------------------------
+#
+# rclpy builds a Python message object for every message a subscription takes: measured here
+# 68 µs for a JointState with 12 names, 154 µs for a StepPhase, 227 µs for an Odometry (its
+# nested messages and covariance arrays). A raw subscription gets the CDR bytes instead, and
+# a CdrReader takes out only the fields named, as a read-only view with the message's
+# attribute paths (``view.header.stamp.sec``, ``view.position``), so that the conversions
+# written for messages read it unchanged.
+
+_STR, _SEQ_OP, _PRIM, _SEQ_STR = 0, 1, 2, 3
+
+
+def _ops(msg_type: type, prefix: str = '') -> list[tuple]:
+    """The fields of ``msg_type`` in wire order: (kind, path, struct code, alignment, leaves),
+    leaves being (leaf path, first value, number of values) of a primitive op. A nested
+    message whose primitives all have one size is one op: there is no padding inside it,
+    wherever it starts."""
+    out: list[tuple] = []
+    for name, typ in msg_type.get_fields_and_field_types().items():
+        path = f'{prefix}{name}'
+        if typ in _PRIMITIVES:
+            c = _PRIMITIVES[typ]
+            out.append((_PRIM, path, c, struct.calcsize('<' + c), ((path, 0, 1),)))
+        elif _STRING.match(typ):
+            out.append((_STR, path, '', 4, ()))
+        elif (m := _SEQ.match(typ)) or (m := _ARRAY.match(typ)):
+            inner = m.group(1)
+            if _STRING.match(inner) and typ.startswith('sequence<'):
+                out.append((_SEQ_STR, path, '', 4, ()))
+                continue
+            if inner not in _PRIMITIVES:
+                raise CdrError(f'{path}: {typ} is not supported')
+            c = _PRIMITIVES[inner]
+            if typ.startswith('sequence<'):
+                out.append((_SEQ_OP, path, c, struct.calcsize('<' + c), ()))
+            else:
+                n = int(m.group(2))
+                out.append((_PRIM, path, c * n, struct.calcsize('<' + c), ((path, 0, -n),)))
+        elif '/' in typ:
+            sub = _ops(_nested_type(typ), path + '.')
+            sizes = {op[3] for op in sub}
+            if sub and all(op[0] == _PRIM for op in sub) and len(sizes) == 1:
+                leaves, k = [], 0
+                for op in sub:
+                    leaves.extend((leaf, k + first, n) for leaf, first, n in op[4])
+                    k += len(op[2])
+                out.append((_PRIM, path, ''.join(op[2] for op in sub), sizes.pop(),
+                            tuple(leaves)))
+            else:
+                out.extend(sub)
+        else:
+            raise CdrError(f'{path}: field type {typ!r} is not supported')
+    return out
+
+
+class _View:
+    """Read-only attribute view of flat ``{dotted path: value}``."""
+
+    __slots__ = ('_v', '_p')
+
+    def __init__(self, values: dict[str, Any], prefix: str = '') -> None:
+        self._v, self._p = values, prefix
+
+    def __getattr__(self, name: str) -> Any:
+        key = self._p + name
+        v = self._v
+        if key in v:
+            return v[key]
+        if key + '.' in v:                      # marker: a nested message was read
+            return _View(v, key + '.')
+        raise AttributeError(f'{key!r} was not read from the message')
+
+
+def _markers(path: str) -> list[str]:
+    parts = path.split('.')
+    return ['.'.join(parts[:i]) + '.' for i in range(1, len(parts))]
+
+
+class CdrReader:
+    """Reads the ``fields`` (dotted paths: ``header.stamp``, ``position``, ``requested``) of
+    ``msg_type``'s CDR bytes; :meth:`read` returns a view with the message's attribute paths.
+    Sequences and arrays come back as tuples, strings as str. Bytes that end before the
+    fields, or are not little-endian CDR, raise :class:`CdrError`; reading stops after the
+    last field asked for."""
+
+    def __init__(self, msg_type: type, fields: Sequence[str]) -> None:
+        self.msg_type = msg_type
+        ops = _ops(msg_type)
+
+        def wanted(path: str) -> bool:
+            return any(path == f or path.startswith(f + '.') for f in fields)
+        paths = [op[1] for op in ops] + [leaf[0] for op in ops for leaf in op[4]]
+        missing = [f for f in fields
+                   if not any(p == f or p.startswith(f + '.') for p in paths)]
+        if missing:
+            raise CdrError(f'{msg_type.__name__} has no field {missing}')
+        self._ops: list[tuple] = []
+        markers: set[str] = set()
+        for kind, path, code, size, leaves in ops:
+            keep_leaves = tuple(leaf for leaf in leaves if wanted(leaf[0]))
+            keep = bool(keep_leaves) if kind == _PRIM else wanted(path)
+            for p in ([leaf[0] for leaf in keep_leaves] if kind == _PRIM else [path] * keep):
+                markers.update(_markers(p))
+            st = struct.Struct('<' + code) if kind == _PRIM else None
+            self._ops.append((kind, path, code, size, st, keep, keep_leaves))
+        last = max(i for i, op in enumerate(self._ops) if op[5])
+        self._ops = self._ops[:last + 1]
+        self._markers = dict.fromkeys(markers)
+        self._strings: dict[str, tuple[bytes, tuple[str, ...], int]] = {}
+
+    def read(self, data: bytes) -> _View:
+        try:
+            return _View(self._read(data))
+        except (struct.error, UnicodeDecodeError) as e:
+            raise CdrError(f'{self.msg_type.__name__}: {len(data)} bytes cannot be read: '
+                           f'{e}') from e
+
+    def _read(self, data: bytes) -> dict[str, Any]:
+        if len(data) < 4 or data[1] != 1:
+            raise CdrError(f'{self.msg_type.__name__}: not little-endian CDR '
+                           f'({bytes(data[:4]).hex()})')
+        out = dict(self._markers)
+        end = len(data) - 4
+        o = 0                                     # offset in the body, after the 4-byte header
+        unpack = struct.unpack_from
+        for kind, path, code, size, st, keep, leaves in self._ops:
+            o += -o % (size if kind == _PRIM else 4)
+            if kind == _PRIM:
+                if keep:
+                    vals = st.unpack_from(data, o + 4)
+                    for leaf, first, n in leaves:
+                        out[leaf] = vals[first] if n == 1 else vals[first:first - n]
+                o += st.size
+            elif kind == _STR:
+                (n,) = unpack('<I', data, o + 4)
+                if n == 0 or o + 4 + n > end:
+                    raise CdrError(f'{self.msg_type.__name__}.{path}: a string of {n} bytes '
+                                   f'does not fit in {len(data)} bytes')
+                if keep:
+                    out[path] = bytes(data[o + 8:o + 7 + n]).decode('utf-8')
+                o += 4 + n
+            elif kind == _SEQ_STR:
+                (n,) = unpack('<I', data, o + 4)
+                o += 4
+                # names repeat message after message: a sequence equal to the last one read
+                # (the same bytes) is neither walked nor decoded again
+                cached = self._strings.get(path)
+                if cached is not None and cached[2] == n and data.startswith(cached[0], o + 4):
+                    o += len(cached[0])
+                    if keep:
+                        out[path] = cached[1]
+                    continue
+                start, spans = o, []
+                for _ in range(n):
+                    o += -o % 4
+                    (k,) = unpack('<I', data, o + 4)
+                    if k == 0 or o + 4 + k > end:
+                        raise CdrError(f'{self.msg_type.__name__}.{path}: a string of {k} '
+                                       f'bytes does not fit in {len(data)} bytes')
+                    spans.append((o + 8, o + 7 + k))
+                    o += 4 + k
+                items = tuple(bytes(data[a:b]).decode('utf-8') for a, b in spans)
+                self._strings[path] = (bytes(data[start + 4:o + 4]), items, n)
+                if keep:
+                    out[path] = items
+            else:
+                (n,) = unpack('<I', data, o + 4)
+                o += 4
+                if n:
+                    o += -o % size
+                    if o + n * size > end:
+                        raise CdrError(f'{self.msg_type.__name__}.{path}: {n} elements do '
+                                       f'not fit in {len(data)} bytes')
+                    if keep:
+                        out[path] = unpack(f'<{n}{code}', data, o + 4)
+                    o += n * size
+                elif keep:
+                    out[path] = ()
+        return out

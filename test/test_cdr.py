@@ -1,0 +1,192 @@
+"""Pre-serialized per-frame messages (aibo_gait_ros.cdr, conversions.FrameMessages.serialize,
+conversions.EngineMessages): the bytes rclpy reads back are the messages the slow path
+builds, field for field, for every interface of the package and the per-frame topics."""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from aibo_gait_ros.cdr import CdrError, CdrReader, CdrTemplate, TemplateCache, layout
+from aibo_gait_ros.conversions import (STAMP_FIELDS, EngineMessages, FrameMessages,
+                                       float_to_stamp, joint_command_msg, step_phase_msg)
+from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
+from samples import INTERFACES, sample
+
+
+def _std_messages():
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Bool
+    js = JointState(name=list(JOINT_NAMES), position=[0.1 * i for i in range(12)])
+    odo = Odometry(child_frame_id='base_link')
+    odo.header.frame_id = 'field'
+    odo.pose.covariance[7] = 2.5
+    imu = Imu()
+    imu.orientation_covariance[0] = -1.0
+    return {'JointState': js, 'Odometry': odo, 'Imu': imu, 'Bool': Bool(data=True)}
+
+
+@pytest.mark.parametrize('name', [*INTERFACES, 'JointState', 'Odometry', 'Imu', 'Bool'])
+def test_layout_reads_back_as_the_same_message(name: str) -> None:
+    """Every interface's sample (strings, sequences, nested messages, every field set) laid
+    out by cdr.layout deserializes to the sample, and is as long as rclpy's own bytes up to
+    the trailing padding rclpy adds (measured: 0 to 8 bytes, zeros)."""
+    msg = sample(name) if name in INTERFACES else _std_messages()[name]
+    data, _ = layout(msg)
+    assert deserialize_message(data, type(msg)) == msg
+    assert 0 <= len(serialize_message(msg)) - len(data) <= 8
+
+
+def test_fields_land_where_layout_says() -> None:
+    """Writing distinct values into StepPhase's fields by offset gives a message carrying
+    exactly those values; the gait_id string before them shifts nothing it should not."""
+    for gait_id in ('g', 'run7/g3/i14/a2'):
+        t = CdrTemplate(sample('StepPhase').__class__(gait_id=gait_id),
+                        ('header.stamp', 'step_index', 'phase', 'step_start', 'requested',
+                         'executed'))
+        m = deserialize_message(t.pack((7, 999), 4_000_000_001, 0.375, True,
+                                       (1, 2, 3, 4, 5, 6), (-1, -2, -3, -4, -5, -6)),
+                                type(sample('StepPhase')))
+        assert (m.header.stamp.sec, m.header.stamp.nanosec, m.gait_id) == (7, 999, gait_id)
+        assert (m.step_index, m.phase, m.step_start) == (4_000_000_001, 0.375, True)
+        assert (m.requested.linear.x, m.requested.angular.z) == (1, 6)
+        assert (m.executed.linear.y, m.executed.angular.x) == (-2, -4)
+
+
+def test_template_refuses_what_it_cannot_write() -> None:
+    """A field that is not a contiguous block (a header with its frame_id string), a name
+    that does not exist, or the wrong number of values: CdrError, nothing published."""
+    js = _std_messages()['JointState']
+    with pytest.raises(CdrError, match='no contiguous field'):
+        CdrTemplate(js, ('header',))
+    with pytest.raises(CdrError, match='no contiguous field'):
+        CdrTemplate(js, ('positions',))
+    t = CdrTemplate(js, ('header.stamp', 'position'))
+    with pytest.raises(CdrError, match='2 values for 2 fields|1 values'):
+        t.pack((1, 2))
+
+
+def test_template_cache_keeps_the_newest() -> None:
+    built = []
+    cache = TemplateCache(lambda k: built.append(k) or CdrTemplate(
+        sample('StepPhase').__class__(gait_id=k), ()), size=2)
+    for k in ('a', 'b', 'a', 'c', 'b'):
+        cache.get(k)
+    assert built == ['a', 'b', 'c', 'b']       # 'b' was evicted by 'c' (a was used last)
+
+
+def _frame(rng: np.random.Generator, n_joints: int = 12):
+    return SimpleNamespace(
+        joint_positions=rng.uniform(-1, 1, n_joints), paw_contacts=rng.uniform(size=4) < 0.5,
+        acceleration=rng.normal(size=3), back_switch=bool(rng.uniform() < 0.5),
+        truth=SimpleNamespace(position=rng.normal(size=3),
+                              orientation=(lambda q: q / np.linalg.norm(q))(rng.normal(size=4)),
+                              twist=rng.normal(size=3)))
+
+
+def test_bridge_bytes_are_the_bridge_messages() -> None:
+    """FrameMessages.serialize over 50 random frames (and a frame with 3 joints more, as a
+    proxy robot could send) reads back equal to FrameMessages.fill of the same frame."""
+    rng = np.random.default_rng(3)
+    fast = FrameMessages(joint_names=JOINT_NAMES, legs=LEGS)
+    slow = FrameMessages(joint_names=JOINT_NAMES, legs=LEGS)
+    frames = [_frame(rng) for _ in range(50)]
+    frames.insert(20, _frame(rng, n_joints=15))
+    for k, f in enumerate(frames):
+        stamp = float_to_stamp(10.0 + 0.008 * k)
+        data = fast.serialize(f, stamp=stamp)
+        want = slow.fill(f, stamp=stamp)
+        assert set(data) == set(want)
+        for topic, m in want.items():
+            assert deserialize_message(data[topic], type(m)) == m, (k, topic)
+
+
+def test_engine_bytes_are_the_engine_messages() -> None:
+    """EngineMessages gives joint_command_msg and step_phase_msg, over gait ids of different
+    lengths and a step index past 2^32 (wrapped like step_phase_msg)."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
+    rng = np.random.default_rng(5)
+    em = EngineMessages(JOINT_NAMES)
+    frame_stamp = CdrReader(JointState, STAMP_FIELDS)
+    for k, gait_id in enumerate(['ers7_initial', 'run/g1/i3/a1', 'x', 'ers7_initial'] * 5):
+        stamp = float_to_stamp(0.008 * k)
+        if k % 2 == 0:   # the engine answers with the stamp of the frame's view, from k = 0 on
+            stamp = frame_stamp.read(serialize_message(
+                JointState(header=Header(stamp=stamp)))).header.stamp
+        out = SimpleNamespace(gait_id=gait_id, step_index=k + (2 ** 32 if k == 7 else 0),
+                              phase=float(rng.uniform()), step_start=k % 3 == 0,
+                              requested=rng.normal(size=3), executed=rng.normal(size=3),
+                              joint_targets=rng.uniform(-1, 1, 12))
+        cmd = joint_command_msg(out.joint_targets, JOINT_NAMES, stamp=float_to_stamp(0.008 * k))
+        assert deserialize_message(em.command(out.joint_targets, stamp=stamp),
+                                   type(cmd)) == cmd
+        ph = step_phase_msg(out, stamp=float_to_stamp(0.008 * k))
+        assert deserialize_message(em.phase(out, stamp=stamp), type(ph)) == ph
+    nan = np.full(12, math.nan)           # packed as NaN, as the message would carry it
+    back = deserialize_message(em.command(nan, stamp=stamp), type(cmd))
+    assert all(math.isnan(v) for v in back.position)
+
+
+def _same(view, msg, path: str = '') -> None:
+    """Every field of ``msg`` equals the view's (sequences as tuples, arrays as tuples)."""
+    for name, typ in msg.get_fields_and_field_types().items():
+        want, got = getattr(msg, name), getattr(view, name)
+        where = f'{path}{name}'
+        if '/' in typ and '<' not in typ and '[' not in typ:
+            _same(got, want, where + '.')
+        elif isinstance(want, str):
+            assert got == want, where
+        else:
+            w = tuple(want) if hasattr(want, '__len__') else (want,)
+            g = tuple(got) if hasattr(got, '__len__') else (got,)
+            assert g == pytest.approx(w, nan_ok=True), where
+
+
+@pytest.mark.parametrize('name', [*INTERFACES, 'JointState', 'Odometry', 'Imu', 'Bool'])
+def test_reader_reads_what_rclpy_wrote(name: str) -> None:
+    """CdrReader over rclpy's own serialize_message bytes (what a raw subscription receives
+    from any publisher) gives every field of the sample; twice, so that the second read of
+    the same names takes the reader's cached-strings path."""
+    msg = sample(name) if name in INTERFACES else _std_messages()[name]
+    reader = CdrReader(type(msg), tuple(msg.get_fields_and_field_types()))
+    data = serialize_message(msg)
+    for _ in range(2):
+        _same(reader.read(data), msg)
+
+
+def test_reader_takes_only_what_it_was_asked() -> None:
+    """A reader of the stamp alone stops there; a field not asked for is an AttributeError
+    naming it; an unknown field is refused when the reader is made."""
+    from sensor_msgs.msg import JointState
+    js = _std_messages()['JointState']
+    js.header.stamp.sec, js.header.stamp.nanosec = 12, 34
+    view = CdrReader(JointState, ('header.stamp',)).read(serialize_message(js))
+    assert (view.header.stamp.sec, view.header.stamp.nanosec) == (12, 34)
+    with pytest.raises(AttributeError, match='position'):
+        view.position
+    with pytest.raises(CdrError, match='no field'):
+        CdrReader(JointState, ('positions',))
+
+
+def test_reader_refuses_truncated_and_garbage_bytes() -> None:
+    """Every truncation of a JointState before the end of its positions (its last 8 bytes
+    are the empty velocity and effort counts, not read) and of a StepPhase before the end of
+    ``executed`` (its last field), and bytes that are not little-endian CDR, raise CdrError:
+    never a wrong value, never another exception."""
+    from sensor_msgs.msg import JointState
+    for msg, fields, unread in (
+            (_std_messages()['JointState'], ('header.stamp', 'name', 'position'), 8),
+            (sample('StepPhase'), ('header.stamp', 'gait_id', 'executed'), 0)):
+        reader = CdrReader(type(msg), fields)
+        data = layout(msg)[0]
+        reader.read(data[:len(data) - unread])
+        for n in range(len(data) - unread):
+            with pytest.raises(CdrError):
+                reader.read(data[:n])
+    with pytest.raises(CdrError, match='not little-endian CDR'):
+        CdrReader(JointState, ('header.stamp',)).read(b'\x00\x00\x00\x00' + bytes(40))
