@@ -41,6 +41,9 @@ def _messages(trial, i, bad: str | None = None):
         js.position = js.position[:-1]
     elif bad == 'unknown':
         js.name = [n.replace('rh_', 'rr_') for n in js.name]
+    elif bad == 'truncated':      # a garbage packet: the frame's CDR bytes cut in the names
+        from rclpy.serialization import serialize_message
+        js = serialize_message(js)[:60]
     fc = FootContacts()
     fc.header.stamp = stamp
     fc.names = list(LEGS)
@@ -151,11 +154,12 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial):
 
 
 def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, trial):
-    """NaN, short and misnamed joint_states: logged with a reason, skipped, their steps frame_gap."""
+    """NaN, short, misnamed and truncated (garbage bytes) joint_states: logged with a reason,
+    skipped, their steps frame_gap."""
     proc = start_node('odometry_estimator')
     h = _Harness(ros)
     h.wait_connected(proc)
-    bad = {100: 'nan', 180: 'short', 260: 'unknown'}
+    bad = {40: 'truncated', 100: 'nan', 180: 'short', 260: 'unknown'}
     expected, _ = _core_steps(trial, skip_positions=set(bad))
     h.play(trial, bad=bad)
     assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
@@ -163,8 +167,9 @@ def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, tri
     for msg, u in zip(h.steps, expected):
         _assert_same(msg, u.step)
     gaps = [u.step for u in expected if u.step.reason_code == FRAME_GAP]
-    assert len(gaps) == 3     # one per corrupted frame: they lie in three different steps
+    assert len(gaps) == 4     # one per corrupted frame: they lie in four different steps
     out = proc.output()
+    assert 'joint_states: skipped a message: JointState.name: a string of' in out
     assert 'lh_knee is not finite' in out
     assert '12 names but 11 positions' in out
     assert 'rh_rotator, rh_abductor, rh_knee missing' in out and 'rr_' in out
