@@ -203,10 +203,16 @@ def run(args: argparse.Namespace) -> int:
 
     sup = Supervisor(specs, out, on_event=event)
 
-    def on_term(signum, _frame):           # SIGTERM / SIGHUP: shut down like Ctrl-C
+    stop_requested: list[int] = []
+
+    def on_stop(signum, _frame):           # Ctrl-C, SIGTERM, SIGHUP: shut down cleanly
+        # remembered as well as raised: a KeyboardInterrupt raised where Python ignores
+        # exceptions (a __del__ run by the garbage collector) would otherwise be lost, and
+        # the run would go on (seen once in the suite: a SIGINT that did not stop the run)
+        stop_requested.append(signum)
         raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
-    signal.signal(signal.SIGHUP, on_term)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, on_stop)
     print(f'aibo-gait learn: {len(specs)} nodes, {opts.robots} simulated {opts.robot}, '
           f'scenario {opts.scenario}, optimizer {opts.optimizer}, '
           f'{opts.evaluations} evaluations -> {out}', flush=True)
@@ -222,13 +228,14 @@ def run(args: argparse.Namespace) -> int:
     interrupted = False
     try:
         sup.start()
-        while True:
+        while not stop_requested:
             sup.poll()
             rows = read_history(history)
             progress.update(rows, monitor.truth_for, events[-1] if events else '')
             if evaluations_done(rows) >= opts.evaluations:
                 break
             time.sleep(0.5)
+        interrupted = bool(stop_requested)
     except KeyboardInterrupt:
         interrupted = True
     except SupervisorError as exc:

@@ -14,6 +14,7 @@ from functools import partial
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -56,6 +57,12 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # Ctrl-C shuts the context down from rclpy's signal handler; a SingleThreadedExecutor
+        # between two waits then fails to build its next wait set ("the given context is not
+        # valid", seen once in the suite): that is the shutdown, not an error
+        if node is None or node.context.ok():
+            raise
     except AiboGaitError as exc:
         name = node.get_name() if node is not None else 'node'
         print(f'{name}: {exc}', file=sys.stderr)
