@@ -1,23 +1,28 @@
-"""Pre-serialized messages for the per-frame topics: publish bytes, not message objects.
+"""The per-frame topics as CDR bytes: publish pre-serialized messages, read only the fields used.
 
-Measured on this machine kind (2 readers in other processes, Fast DDS over shared memory):
-``Publisher.publish`` of a JointState object costs 80–105 µs of CPU, of an Odometry 100–130 µs;
-the same message as CDR bytes (``publish`` hands ``bytes`` to ``publish_raw``) 22–32 µs, and
-``rclpy.serialization.serialize_message`` alone 30–45 µs. The bridge publishes four messages a
-frame and the engine two, so in the learn graph ``publish`` was half of both nodes' CPU
-(py-spy, docs/NOTES-learn.md "Where the graph's CPU goes").
+Measured on this machine kind (one publisher, two subscriber processes, Fast DDS over shared
+memory; docs/NOTES-learn.md, session 6): ``Publisher.publish`` of a JointState object costs
+72–105 µs of CPU, of an Odometry 100–130 µs; the same messages as bytes (``publish`` hands
+``bytes`` to ``publish_raw``) 15–32 µs. A subscription builds a message object per message:
+68 µs for a JointState, 154 µs for a StepPhase, 227 µs for an Odometry. In the learn graph
+``publish`` was half of the bridge's and the engine's CPU, and building the incoming
+messages most of the other nodes'.
 
-A :class:`CdrTemplate` is one message serialized once (XCDR1, little endian: the 4-byte
-encapsulation header, then every field aligned to its own size counted from after the header,
-strings as uint32 length with the NUL, sequences as uint32 count). It records where each field
-landed, so that the fields that change from frame to frame — stamps, joint angles, contacts,
-twists — are written into a copy with ``struct.pack_into`` while the rest (joint names,
-frame ids, covariances) stay as serialized. The constructor deserializes its bytes with
+:class:`CdrTemplate` is one message serialized once (XCDR1 little endian: the 4-byte
+encapsulation header, then every field aligned to its own size counted from after the
+header, strings as a uint32 length with the NUL, sequences as a uint32 count). It records
+where each field landed. The fields that change from frame to frame (stamps, joint angles,
+contacts, twists) are written into a copy with ``struct.pack_into``; the rest (joint names,
+frame ids, covariances) stay as serialized. The constructor reads its bytes back with
 ``rclpy.serialization.deserialize_message`` and raises :class:`CdrError` unless that gives the
-same message back, so a layout this module gets wrong cannot reach a topic (the bytes are not
-compared with ``serialize_message``'s: Fast CDR leaves its padding bytes uninitialised); the fields named must keep their size
-(fixed-size fields, or sequences whose length does not change — a new length needs a new
-template, :class:`TemplateCache`).
+same message, so a layout this module gets wrong cannot reach a topic. (The bytes are not
+compared with ``serialize_message``'s: Fast CDR leaves its padding bytes uninitialised and
+appends up to 8 more.) The fields named must keep their size: fixed-size fields, or sequences
+whose length does not change. A new length, or a string of another length before them, needs
+a new template (:class:`TemplateCache`).
+
+:class:`CdrReader` reads the fields a callback needs from a raw subscription's bytes and
+returns them as a view with the message's attribute paths (nodes/_common.subscribe_fields).
 """
 from __future__ import annotations
 
@@ -42,8 +47,8 @@ _HEADER = b'\x00\x01\x00\x00'          # CDR little endian, no options
 
 
 class CdrError(ValueError):
-    """A message this module cannot serialize as rclpy does (an unsupported field type, or
-    bytes that differ from ``serialize_message``)."""
+    """A message this module cannot lay out as rclpy does (an unsupported field type, a
+    layout rclpy does not read back), or bytes it cannot read (truncated, not CDR)."""
 
 
 def _nested_type(name: str) -> type:
