@@ -125,6 +125,7 @@ class FrameMessages:
         self._templates: TemplateCache | None = None
         self._layout: tuple[int, int] | None = None
         self._switch: dict[bool, bytes] = {}
+        self._clock: CdrTemplate | None = None
 
     def fill(self, frame, *, stamp: Time) -> dict:
         from std_msgs.msg import Bool
@@ -172,6 +173,13 @@ class FrameMessages:
             out['ground_truth/odom'] = t['ground_truth/odom'].pack(
                 st, (*truth.position, q[1], q[2], q[3], q[0]), (v[0], v[1], 0.0, 0.0, 0.0, v[2]))
         return out
+
+    def clock(self, stamp: Time) -> bytes:
+        """rosgraph_msgs/Clock at ``stamp`` as CDR bytes (the bridge's ``clock`` topic)."""
+        if self._clock is None:
+            from rosgraph_msgs.msg import Clock
+            self._clock = CdrTemplate(Clock(), ('clock',))
+        return self._clock.pack((stamp.sec, stamp.nanosec))
 
     def _relayout(self, frame, stamp: Time, n: tuple[int, int]) -> dict:
         self.fill(frame, stamp=Time())        # the message objects get the new lengths

@@ -105,6 +105,15 @@ def test_bridge_bytes_are_the_bridge_messages() -> None:
             assert deserialize_message(data[topic], type(m)) == m, (k, topic)
 
 
+def test_clock_bytes_are_the_clock_message() -> None:
+    """FrameMessages.clock gives rosgraph_msgs/Clock of the stamp (the bridge's /clock)."""
+    from rosgraph_msgs.msg import Clock
+    fm = FrameMessages(joint_names=JOINT_NAMES, legs=LEGS)
+    for t in (0.0, 10.008, 1e6 + 0.123456789):
+        stamp = float_to_stamp(t)
+        assert deserialize_message(fm.clock(stamp), Clock) == Clock(clock=stamp)
+
+
 def test_engine_bytes_are_the_engine_messages() -> None:
     """EngineMessages gives joint_command_msg and step_phase_msg, over gait ids of different
     lengths and a step index past 2^32 (wrapped like step_phase_msg)."""

@@ -178,7 +178,7 @@ class SensorBridge(Node):
         self.last_sim_t = sim_t
         if self.clock_pub is not None and (sim_t >= self.next_clock
                                            or sim_t < self.next_clock - self.clock_period):
-            self.clock_pub.publish(ClockMsg(clock=stamp))
+            self.clock_pub.publish(self.frame_msgs.clock(stamp))
             self.next_clock = sim_t + self.clock_period - 1e-9
         msgs = self.frame_msgs.serialize(frame, stamp=stamp)
         pressed = bool(frame.back_switch)
