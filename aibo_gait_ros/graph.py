@@ -41,6 +41,10 @@ REQUEST_RATE = 25.0
 #: so a late report cannot let it walk past the hand-off (docs/NOTES-learn.md).
 EXECUTOR = 'events'
 EXECUTORS = ('single_threaded', 'events')
+#: s (steady clock) after which a shut start-up gate ends its node's process, so that the
+#: supervisor starts it anew (nodes/_common.StartGate: Fast DDS shared memory may never deliver
+#: to a process restarted after a kill -9); the gates open in 1–2 s, 5 s on a loaded machine
+GATE_TIMEOUT = 30.0
 
 
 @dataclass(frozen=True)
@@ -156,12 +160,13 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
         specs.append(NodeSpec('odometry_estimator', ns, {
             **executor, 'robot': opts.robot, 'odom_rate': 10.0,
-            'wait_for_readers': ['fitness_assessor'],
+            'wait_for_readers': ['fitness_assessor'], 'gate_timeout': GATE_TIMEOUT,
         }))
         specs.append(NodeSpec('fitness_assessor', ns, {
             **executor,
             # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
             'wait_for_readers': ['evolution_manager', *(['walking_engine'] if accelerated else [])],
+            'gate_timeout': GATE_TIMEOUT,
         }))
         specs.append(NodeSpec('motion_requester', ns, {
             **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,

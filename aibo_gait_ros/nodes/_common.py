@@ -74,6 +74,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+    exit_reason = getattr(node, 'exit_reason', None)   # exit_node: a callback ended it
+    if exit_reason is not None:
+        print(exit_reason[1], file=sys.stderr)
+        return exit_reason[0]
     return 0
 
 
@@ -88,11 +92,19 @@ class StartGate:
     have their readers, and the walking engine answers no frame — sim time does not start —
     until its ``step_phase`` writer has matched both. Conditions are polled on the steady
     clock; unmet ones are named in a warning every ``warn_every`` s.
+
+    ``give_up_after`` (s, 0: never) ends the process when the gate is still shut then, with a
+    one-line reason and exit code 3 (:func:`run_node`), so that a supervisor starts it anew.
+    Why: Fast DDS's shared-memory transport sometimes never delivers to a subscriber
+    restarted after its predecessor was killed with SIGKILL (eProsima/Fast-DDS #5053, #2811,
+    open upstream). Seen once in the suite: a fitness assessor restarted by ``aibo-gait
+    learn`` waited 345 s for an imu sample while the bridge published 64 480 frames. A new
+    process, a new participant, is the way out.
     """
 
     def __init__(self, node: Node, conditions: dict[str, Callable[[], bool]],
                  on_open: Callable[[], None] | None = None, *, period: float = 0.01,
-                 warn_every: float = 5.0) -> None:
+                 warn_every: float = 5.0, give_up_after: float = 0.0) -> None:
         from rclpy.clock import Clock, ClockType
         self._node = node
         self._conditions = dict(conditions)
@@ -101,6 +113,7 @@ class StartGate:
         self._since = self._now()
         self._warned = self._since
         self._warn_every = warn_every
+        self._give_up_after = give_up_after
         self.is_open = False
         self._timer = node.create_timer(period, self._check, clock=self._clock)
 
@@ -117,6 +130,12 @@ class StartGate:
         missing = self.waiting_for()
         now = self._now()
         if missing:
+            if self._give_up_after > 0 and now - self._since >= self._give_up_after:
+                self._timer.cancel()
+                exit_node(self._node, f'start-up gate: no {", ".join(missing)} in '
+                                      f'{now - self._since:.0f} s (gate_timeout); exiting so '
+                                      f'that a new process tries again')
+                return
             if now - self._warned >= self._warn_every:
                 self._warned = now
                 self._node.get_logger().warning(
@@ -127,6 +146,14 @@ class StartGate:
         self._node.get_logger().info(f'start-up gate open after {now - self._since:.2f} s')
         if self._on_open is not None:
             self._on_open()
+
+
+def exit_node(node: Node, reason: str, code: int = 3) -> None:
+    """End the process from inside a callback: log ``reason``, shut the node's context down;
+    :func:`run_node` then prints the reason as one line and returns ``code``."""
+    node.get_logger().error(reason)
+    node.exit_reason = (code, f'{node.get_name()}: {reason}')   # type: ignore[attr-defined]
+    rclpy.try_shutdown(context=node.context)
 
 
 def has_readers(node: Node, writer, names: Sequence[str]) -> bool:
@@ -161,7 +188,8 @@ def subscribe_fields(node: Node, msg_type, topic: str, callback, qos, fields: Se
 def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *, writer,
                              readers: Sequence[str],
                              delivered: dict[str, Callable[[], bool]],
-                             fields: Sequence[str] | None = None) -> None:
+                             fields: Sequence[str] | None = None,
+                             give_up_after: float = 0.0) -> None:
     """Subscribe to ``topic`` now (no ``readers``), or through a :class:`StartGate` once the
     node's ``writer`` is read by the nodes named in ``readers`` (:func:`has_readers`) and every
     input named in ``delivered`` has delivered a message (the learn graph's start-up order).
@@ -173,12 +201,22 @@ def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *,
         subscribe()
         return
     StartGate(node, {f'{writer.topic_name} read by {", ".join(readers)}':
-                     partial(has_readers, node, writer, tuple(readers)), **delivered}, subscribe)
+                     partial(has_readers, node, writer, tuple(readers)), **delivered}, subscribe,
+              give_up_after=give_up_after)
 
 
 def declare_readers(node: Node) -> tuple[str, ...]:
     """The ``wait_for_readers`` parameter (str[]; [''] or empty: no start-up gate)."""
     return tuple(r for r in node.declare_parameter('wait_for_readers', ['']).value if r)
+
+
+def declare_gate_timeout(node: Node) -> float:
+    """The ``gate_timeout`` parameter (s, steady clock; 0: wait forever): a start-up gate
+    still shut after it ends the process (StartGate ``give_up_after``)."""
+    value = float(node.declare_parameter('gate_timeout', 0.0).value)
+    if value < 0:
+        raise AiboGaitError(f'gate_timeout must be >= 0 s, got {value}')
+    return value
 
 
 def latched_qos():

@@ -20,7 +20,8 @@ from aibo_gait_ros.core.errors import FitnessError
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
                                StepPhase)
-from aibo_gait_ros.nodes._common import (EXECUTORS, declare_readers, latched_qos, reliable_qos,
+from aibo_gait_ros.nodes._common import (EXECUTORS, declare_gate_timeout, declare_readers,
+                                         latched_qos, reliable_qos,
                                          run_node, subscribe_fields, subscribe_when_connected)
 
 
@@ -64,6 +65,10 @@ class FitnessAssessorNode(Node):
             once they read ``fitness`` (matched) and an ``imu`` sample has arrived (the learn graph's
             start-up gate, ``_common.StartGate``: the engine answers no frame until its
             step_phase writer has matched this node).
+        gate_timeout (float, 0.0): s on the steady clock; a start-up gate still shut then ends
+            the process with exit code 3 and a one-line reason, so that a supervisor starts it
+            anew (``_common.StartGate``: Fast DDS shared memory may never deliver to a process
+            restarted after a kill -9). 0: wait forever.
 
     Subscribes:
         step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
@@ -129,6 +134,7 @@ class FitnessAssessorNode(Node):
         subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
                                  writer=self._pub,
                                  readers=declare_readers(self),
+                                 give_up_after=declare_gate_timeout(self),
                                  delivered={'an imu sample':
                                             lambda: 'imu' not in self._assessor.never_seen},
                                  fields=STEP_PHASE_FIELDS)

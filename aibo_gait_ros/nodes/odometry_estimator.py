@@ -22,7 +22,8 @@ from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstim
 from aibo_gait_ros.core.odometry_calibration import load_calibration
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import (declare_readers, reliable_qos, run_node,
+from aibo_gait_ros.nodes._common import (declare_gate_timeout, declare_readers, reliable_qos,
+                                         run_node,
                                          subscribe_fields, subscribe_when_connected)
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
@@ -78,6 +79,10 @@ class OdometryEstimatorNode(Node):
             once they read ``step_odometry`` (matched) and a ``joint_states`` and a ``foot_contacts``
             message have arrived (the learn graph's start-up gate, ``_common.StartGate``: the
             engine answers no frame until its step_phase writer has matched this node).
+        gate_timeout (float, 0.0): s on the steady clock; a start-up gate still shut then ends
+            the process with exit code 3 and a one-line reason, so that a supervisor starts it
+            anew (``_common.StartGate``: Fast DDS shared memory may never deliver to a process
+            restarted after a kill -9). 0: wait forever.
 
     Subscribes:
         joint_states (sensor_msgs/JointState): measured angles, rad, names ``<leg>_<joint>``.
@@ -153,7 +158,7 @@ class OdometryEstimatorNode(Node):
                          FOOT_CONTACTS_FIELDS)
         subscribe_when_connected(
             self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
-            readers=declare_readers(self),
+            readers=declare_readers(self), give_up_after=declare_gate_timeout(self),
             delivered={f'a {topic} message': partial(self._delivered.get, topic)
                        for topic in self._delivered}, fields=STEP_PHASE_FIELDS)
         self.get_logger().info(

@@ -99,3 +99,24 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     waited = float(re.search(r'start-up gate open after ([0-9.]+) s', engine.output())[1])
     assert waited >= 5.5, engine.output()
     assert engine.alive() and odometry.alive() and assessor.alive()
+
+
+@pytest.mark.parametrize('node, waits_for', [
+    ('fitness_assessor', 'an imu sample'),
+    ('odometry_estimator', 'a joint_states message'),
+])
+def test_a_gate_still_shut_after_gate_timeout_ends_the_process(ros, start_node, node, waits_for):
+    """``gate_timeout`` 2 s and no inputs at all: the node exits with code 3 and a one-line
+    reason naming what never came (the learn graph sets 30 s, graph.GATE_TIMEOUT: the
+    supervisor then starts a new process, the way out of Fast DDS shared memory that never
+    delivers to a process restarted after a kill -9)."""
+    proc = start_node(node, ros_args=['-p', 'executor:=events', '-p', 'gate_timeout:=2.0',
+                                      '-p', 'wait_for_readers:=[nobody]'])
+    try:
+        code = proc.proc.wait(timeout=30.0)
+    except Exception:                       # noqa: BLE001 - still running: say why
+        raise AssertionError(proc.output()) from None
+    assert code == 3, proc.output()
+    out = proc.output()
+    line = [x for x in out.splitlines() if x.startswith(f'{node}: start-up gate: no ')]
+    assert len(line) == 1 and waits_for in line[0] and 'gate_timeout' in line[0], out
