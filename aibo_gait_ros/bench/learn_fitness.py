@@ -1,0 +1,108 @@
+"""Benchmark: does a better-ranking fitness learn a faster gait? Core only, no ROS.
+
+The paper's algorithm (``make_optimizer('paper', restart_every=4)``) learns the ERS-7 forward
+gait from ``config/gaits/ers7_initial.yaml`` for ``evaluations`` 5 s trials
+(:func:`~aibo_gait_ros.core.evaluate.run_trial`, noise seed 1000·seed + k), once per variant
+and seed:
+
+* ``swing`` (the baseline, measured in the same run): the assessor's fitness, the paper's
+  swing-compensated odometry;
+* ``swing_forearm``: the same fitness with the window's mean x speed replaced by its mean with
+  the front legs' cowling measurement (core.forearm_odometry), i.e. f·exp(−β(x_swing −
+  x_forearm)/2). ``bench fitness-validity`` ranks gaits at ρ 0.87–0.88 with it, against
+  0.74–0.77 with swing alone.
+
+The best individual by fitness and the start gait are each re-walked on 3 fresh seeds; the
+result is the best's true speed over the start's, and the ratio of each variant's mean to the
+baseline's mean. Session 6, 200 evaluations, seeds 0–3: swing 1.272 / 1.095 / 1.158 / 1.261
+(mean 1.197), swing_forearm 1.276 / 1.193 / 1.245 / 1.196 (mean 1.228); about 3.5 min a run.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
+from aibo_gait_ros.core.fitness import FitnessConfig
+from aibo_gait_ros.core.forearm_odometry import forearm_speed
+from aibo_gait_ros.core.kinematics import LegKinematics
+from aibo_gait_ros.core.optimizers import make_optimizer, run as run_optimizer
+from aibo_gait_ros.core.paths import config_dir
+from aibo_gait_ros.core.robot import FRAME_DT, load_robot
+from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
+
+BASELINE = 'swing'
+VARIANTS = ('swing', 'swing_forearm')
+
+
+def _learn(variant: str, seed: int, evaluations: int) -> dict[str, Any]:
+    schema = load_schema()
+    g0 = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml').as_array(schema)
+    kin = LegKinematics(load_robot('ers7'))
+    cfg = FitnessConfig(transition=2.0, assess=3.0)
+    i0, i1 = int(round(2.0 / FRAME_DT)), int(round(5.0 / FRAME_DT))
+    told: list[tuple[float, float, np.ndarray]] = []
+
+    def gait(x: np.ndarray, name: str):
+        return gait_from_array(np.clip(x, schema.lower, schema.upper), name, schema)
+
+    def evaluate(x: np.ndarray) -> float:
+        k = len(told) + 1
+        tr = run_trial('ers7', gait(x, f'e{k}'), seconds=5.0,
+                       request=as_fast_as_possible('ers7'), seed=1000 * seed + k, fitness=cfg,
+                       fitness_odometry=('swing',))
+        rep = tr.fitness['swing'][0] if tr.fitness['swing'] else None
+        f = 0.0
+        if rep is not None and rep.status == 'ok':
+            f = rep.fitness
+            if variant == 'swing_forearm':
+                w = slice(i0, i1 + 1)
+                fx = float(forearm_speed(kin, tr.stamps[w], tr.joint_positions[w],
+                                         tr.paw_contacts[w])[0])
+                if math.isfinite(fx):
+                    f *= math.exp(-cfg.beta * (float(rep.measured_mean[0]) - fx) / 2.0)
+        told.append((f, float(truth_speed(tr, i0, i1)[0]), np.array(x)))
+        return f
+
+    def rewalk(x: np.ndarray) -> float:
+        v = [truth_speed(run_trial('ers7', gait(x, 'rewalk'), seconds=5.0,
+                                   request=as_fast_as_possible('ers7'), seed=99000 + s,
+                                   fitness=cfg, fitness_odometry=()), i0, i1)[0]
+             for s in range(3)]
+        return float(np.mean(v))
+
+    opt = make_optimizer('paper', g0, schema.lower, schema.upper, schema.radius, seed=seed,
+                         restart_every=4)
+    t0 = time.perf_counter()
+    run_optimizer(opt, evaluate, evaluations)
+    best = max(told, key=lambda r: r[0])
+    start, best_true = rewalk(g0), rewalk(best[2])
+    return {'variant': variant, 'seed': seed, 'start_speed': start, 'best_speed': best_true,
+            'speedup': best_true / start, 'fastest_walked': max(r[1] for r in told) / start,
+            'wall_seconds': time.perf_counter() - t0}
+
+
+def run(evaluations: int = 200, seeds: int = 4) -> dict[str, Any]:
+    runs = [_learn(v, s, int(evaluations)) for s in range(int(seeds)) for v in VARIANTS]
+    mean = {v: float(np.mean([r['speedup'] for r in runs if r['variant'] == v]))
+            for v in VARIANTS}
+    return {'benchmark': 'learn-fitness', 'evaluations': int(evaluations), 'seeds': int(seeds),
+            'baseline': BASELINE, 'mean_speedup': mean,
+            'mean_speedup_ratio_to_baseline': {v: mean[v] / mean[BASELINE] for v in VARIANTS},
+            'reach_1_2': {v: sum(r['speedup'] >= 1.2 for r in runs if r['variant'] == v)
+                          for v in VARIANTS},
+            'runs': runs}
+
+
+def summary(result: dict[str, Any]) -> str:
+    lines = [f'paper algorithm, {result["evaluations"]} evaluations, seeds 0..'
+             f'{result["seeds"] - 1}, best re-walked on 3 seeds / start re-walked']
+    for v in VARIANTS:
+        per = ', '.join(f'{r["speedup"]:.3f}' for r in result['runs'] if r['variant'] == v)
+        lines.append(f'{v:14s} {per}  mean {result["mean_speedup"][v]:.3f} '
+                     f'(x{result["mean_speedup_ratio_to_baseline"][v]:.3f} of {BASELINE}), '
+                     f'{result["reach_1_2"][v]} reach 1.2x')
+    return '\n'.join(lines)
