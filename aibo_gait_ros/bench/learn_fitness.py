@@ -85,11 +85,14 @@ def _learn(variant: str, seed: int, evaluations: int) -> dict[str, Any]:
             'wall_seconds': time.perf_counter() - t0}
 
 
-def run(evaluations: int = 200, seeds: int = 4) -> dict[str, Any]:
-    runs = [_learn(v, s, int(evaluations)) for s in range(int(seeds)) for v in VARIANTS]
+def run(evaluations: int = 200, seeds: int = 4, first_seed: int = 0) -> dict[str, Any]:
+    first = int(first_seed)
+    runs = [_learn(v, s, int(evaluations)) for s in range(first, first + int(seeds))
+            for v in VARIANTS]
     mean = {v: float(np.mean([r['speedup'] for r in runs if r['variant'] == v]))
             for v in VARIANTS}
     return {'benchmark': 'learn-fitness', 'evaluations': int(evaluations), 'seeds': int(seeds),
+            'first_seed': first,
             'baseline': BASELINE, 'mean_speedup': mean,
             'mean_speedup_ratio_to_baseline': {v: mean[v] / mean[BASELINE] for v in VARIANTS},
             'reach_1_2': {v: sum(r['speedup'] >= 1.2 for r in runs if r['variant'] == v)
@@ -98,8 +101,9 @@ def run(evaluations: int = 200, seeds: int = 4) -> dict[str, Any]:
 
 
 def summary(result: dict[str, Any]) -> str:
-    lines = [f'paper algorithm, {result["evaluations"]} evaluations, seeds 0..'
-             f'{result["seeds"] - 1}, best re-walked on 3 seeds / start re-walked']
+    first = result.get('first_seed', 0)
+    lines = [f'paper algorithm, {result["evaluations"]} evaluations, seeds {first}..'
+             f'{first + result["seeds"] - 1}, best re-walked on 3 seeds / start re-walked']
     for v in VARIANTS:
         per = ', '.join(f'{r["speedup"]:.3f}' for r in result['runs'] if r['variant'] == v)
         lines.append(f'{v:14s} {per}  mean {result["mean_speedup"][v]:.3f} '
