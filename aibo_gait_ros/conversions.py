@@ -122,8 +122,8 @@ class FrameMessages:
         self.imu.angular_velocity_covariance[0] = -1.0     # the Aibo has no gyroscope
         self.odo = Odometry()
         self.odo.header.frame_id, self.odo.child_frame_id = 'field', frame_id
-        self._templates: TemplateCache | None = None
-        self._layout: tuple[int, int] | None = None
+        self._templates: dict[str, CdrTemplate] = {}
+        self._layout: tuple[int, int] | None = None   # (joints, paws) of the templates
         self._switch: dict[bool, bytes] = {}
         self._clock: CdrTemplate | None = None
 
@@ -158,10 +158,12 @@ class FrameMessages:
         """:meth:`fill`'s messages as CDR bytes (aibo_gait_ros.cdr: a third of the CPU of
         publishing the objects); the templates are made from the first frame's messages and
         again whenever the number of joints or paws changes."""
-        if self._templates is None:
-            self._templates = TemplateCache(self._build_templates, size=2)
         n = (len(frame.joint_positions), len(frame.paw_contacts))
-        t = self._templates.get(n) if n == self._layout else self._relayout(frame, stamp, n)
+        if n != self._layout:
+            self.fill(frame, stamp=Time())    # the message objects get the new lengths
+            self._build_templates()
+            self._layout = n
+        t = self._templates
         st = (stamp.sec, stamp.nanosec)
         out = {'joint_states': t['joint_states'].pack(st, frame.joint_positions),
                'foot_contacts': t['foot_contacts'].pack(st, frame.paw_contacts),
@@ -181,19 +183,15 @@ class FrameMessages:
             self._clock = CdrTemplate(Clock(), ('clock',))
         return self._clock.pack((stamp.sec, stamp.nanosec))
 
-    def _relayout(self, frame, stamp: Time, n: tuple[int, int]) -> dict:
-        self.fill(frame, stamp=Time())        # the message objects get the new lengths
-        self._layout = n
-        return self._templates.get(n)        # type: ignore[union-attr]
-
-    def _build_templates(self, _key) -> dict:
+    def _build_templates(self) -> None:
         from std_msgs.msg import Bool
         self._switch = {v: CdrTemplate(Bool(data=v), ()).pack() for v in (False, True)}
-        return {'joint_states': CdrTemplate(self.js, ('header.stamp', 'position')),
-                'foot_contacts': CdrTemplate(self.fc, ('header.stamp', 'contact')),
-                'imu': CdrTemplate(self.imu, ('header.stamp', 'linear_acceleration')),
-                'ground_truth/odom': CdrTemplate(self.odo, ('header.stamp', 'pose.pose',
-                                                            'twist.twist'))}
+        self._templates = {
+            'joint_states': CdrTemplate(self.js, ('header.stamp', 'position')),
+            'foot_contacts': CdrTemplate(self.fc, ('header.stamp', 'contact')),
+            'imu': CdrTemplate(self.imu, ('header.stamp', 'linear_acceleration')),
+            'ground_truth/odom': CdrTemplate(self.odo, ('header.stamp', 'pose.pose',
+                                                        'twist.twist'))}
 
 
 def frame_to_msgs(frame, *, stamp: Time, joint_names: Sequence[str], legs: Sequence[str],
