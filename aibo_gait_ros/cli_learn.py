@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from aibo_gait_ros.core.requests import SCENARIOS
+from aibo_gait_ros.core.odometry import ODOMETRY_SOURCES
 from aibo_gait_ros.graph import EXECUTORS, LearnOptions, build_graph, robot_namespaces
 from aibo_gait_ros.report import read_history, told
 from aibo_gait_ros.supervisor import Supervisor, SupervisorError
@@ -53,6 +54,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
                         "about half the CPU per sim second of single_threaded (bench graph: 0.78 "
                         "against 1.48 CPU s; default %(default)s)")
+    p.add_argument('--fitness-odometry', default=LearnOptions.fitness_odometry,
+                   choices=list(ODOMETRY_SOURCES),
+                   help="the odometry the fitness is computed from: swing, the paper's "
+                        "swing-compensated hind feet (default); swing_forearm averages their x "
+                        "and y with the front legs' cowling measurement, which ranks gaits "
+                        "better on the simulated ERS-7 but is not the paper's method (README)")
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     field = p.add_mutually_exclusive_group()
@@ -87,7 +94,8 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
                         ground_truth=not args.no_ground_truth,
                         initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '',
                         population=args.population, field_protocol=args.field,
-                        restart_every=args.restart_every, executor=args.executor))
+                        restart_every=args.restart_every, executor=args.executor,
+                        fitness_odometry=args.fitness_odometry))
     return opts, out
 
 

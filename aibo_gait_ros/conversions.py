@@ -340,6 +340,7 @@ def step_result_to_msg(step):
     m.measured = array_to_twist(step.measured)
     m.measured_swing = array_to_twist(step.measured_swing)
     m.measured_exact = array_to_twist(step.measured_exact)
+    m.measured_forearm = array_to_twist(step.measured_forearm)
     m.requested = array_to_twist(step.requested)
     m.executed = array_to_twist(step.executed)
     m.contact_fraction = [float(v) for v in step.contact_fraction]
@@ -356,6 +357,7 @@ def msg_to_step_result(msg):
                       measured=twist_to_array(msg.measured),
                       measured_swing=twist_to_array(msg.measured_swing),
                       measured_exact=twist_to_array(msg.measured_exact),
+                      measured_forearm=twist_to_array(msg.measured_forearm),
                       requested=twist_to_array(msg.requested),
                       executed=twist_to_array(msg.executed),
                       contact_fraction=np.array(msg.contact_fraction, dtype=float))

@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from aibo_gait_ros.core.bridge import START_TIME
+from aibo_gait_ros.core.odometry import ODOMETRY_SOURCES
 
 ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
                'motion_requester')
@@ -72,6 +73,10 @@ class LearnOptions:
     restart_every: int = 4
     #: the robot nodes' rclpy executor: 'single_threaded' or 'events' (EXECUTOR above)
     executor: str = EXECUTOR
+    #: the odometry the fitness is computed from (the assessor's ``odometry``): 'swing', the
+    #: paper's, or another of core.odometry.ODOMETRY_SOURCES ('swing_forearm': with the front
+    #: legs' cowling measurement, docs/NOTES-learn.md)
+    fitness_odometry: str = 'swing'
 
     def __post_init__(self) -> None:
         # the CLI and launch/learn.launch.py both build their options here
@@ -81,6 +86,9 @@ class LearnOptions:
             raise ValueError(f'executor must be one of {EXECUTORS}, got {self.executor!r}')
         if self.evaluations < 1:
             raise ValueError(f'evaluations must be >= 1, got {self.evaluations}')
+        if self.fitness_odometry not in ODOMETRY_SOURCES:
+            raise ValueError(f'fitness_odometry must be one of {ODOMETRY_SOURCES}, '
+                             f'got {self.fitness_odometry!r}')
 
 
 @dataclass(frozen=True)
@@ -166,7 +174,7 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             **executor,
             # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
             'wait_for_readers': ['evolution_manager', *(['walking_engine'] if accelerated else [])],
-            'gate_timeout': GATE_TIMEOUT,
+            'gate_timeout': GATE_TIMEOUT, 'odometry': opts.fitness_odometry,
         }))
         specs.append(NodeSpec('motion_requester', ns, {
             **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,

@@ -1,6 +1,6 @@
 """ros2 launch aibo_gait_ros learn.launch.py [robot:=ers7] [scenario:=forward] [optimizer:=paper]
 [evaluations:=200] [robots:=1] [realtime:=false] [out:=results/learn] [seed:=0]
-[restart_every:=4] [field:=false] [executor:=events]
+[restart_every:=4] [field:=false] [executor:=events] [fitness_odometry:=swing]
 
 Starts the same nodes with the same parameters as ``aibo-gait learn`` (both build them from
 ``aibo_gait_ros.graph.build_graph``). For users with a full ROS 2 installation; the launch
@@ -18,7 +18,7 @@ ARGUMENTS = {                       # launch argument -> (LearnOptions field, ty
     'robot': ('robot', str), 'scenario': ('scenario', str), 'optimizer': ('optimizer', str),
     'evaluations': ('evaluations', int), 'robots': ('robots', int),
     'realtime': ('realtime', _flag),
-    'executor': ('executor', str),
+    'executor': ('executor', str), 'fitness_odometry': ('fitness_odometry', str),
     'field': ('field_protocol', _flag),
     'out': ('out_dir', str), 'seed': ('seed', int), 'restart_every': ('restart_every', int),
 }

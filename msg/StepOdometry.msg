@@ -14,6 +14,10 @@ geometry_msgs/Twist measured_swing
 # The exact variant (DESIGN.md §3 note): each stance foot's displacement over its own
 # contact time, rigid-body least squares over both feet; what `odom` integrates.
 geometry_msgs/Twist measured_exact
+# Not the paper's: the body's (x, y) speed from the front legs' cowling contact, each forearm
+# gated by its diagonal hind paw's switch (core/forearm_odometry.py); angular.z NaN. NaN where
+# the front legs' angles are missing.
+geometry_msgs/Twist measured_forearm
 # The request as asked, averaged over the step's frames.
 geometry_msgs/Twist requested
 # The request after the engine's limits, averaged likewise (forward odometry).

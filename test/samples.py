@@ -44,6 +44,7 @@ def sample(name: str) -> Any:
         _twist(o.measured, 0.28, 0.01, -0.02)
         _twist(o.measured_swing, 0.27, 0.015, -0.025)
         _twist(o.measured_exact, 0.3, 0.02, -0.03)
+        _twist(o.measured_forearm, 0.29, 0.005, 0.0)
         _twist(o.requested, 0.6, 0.0, 0.0)
         _twist(o.executed, 0.32, 0.0, 0.0)
         o.contact_fraction = [0.41, 0.38]

@@ -26,7 +26,8 @@ def test_launch_file_is_installed_and_matches_learn():
     executables, namespaces, parameters and remappings as the CLI's parameter files."""
     mod = _launch_module()
     for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'},
-                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6', 'executor': 'events'}):
+                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6', 'executor': 'events'},
+                   {'fitness_odometry': 'swing_forearm'}):
         opts = mod.options_from(values)
         cli_specs = build_graph(opts)
         launch_nodes = [mod.node_kwargs(s) for s in cli_specs]
@@ -96,6 +97,17 @@ def test_executor_option_reaches_every_robot_node():
         assert {s.parameters['executor'] for s in robot_nodes} == {kind}
 
 
+def test_fitness_odometry_option_reaches_every_assessor():
+    """--fitness-odometry goes to each robot's fitness_assessor as its ``odometry`` parameter;
+    the default is the paper's swing-compensated odometry."""
+    assert LearnOptions().fitness_odometry == 'swing'
+    for kind in ('swing', 'swing_forearm', 'exact'):
+        specs = build_graph(LearnOptions(robots=2, fitness_odometry=kind))
+        assessors = [s for s in specs if s.executable == 'fitness_assessor']
+        assert len(assessors) == 2
+        assert {s.parameters['odometry'] for s in assessors} == {kind}
+
+
 def test_start_gate_parameters_match_the_graph():
     """The start-up gate (nodes/_common.StartGate) names the readers this graph has: the
     engine waits for the odometry estimator and the assessor on step_phase, the odometry
@@ -122,6 +134,7 @@ def test_bad_options_are_refused_for_cli_and_launch_alike():
     mod = _launch_module()
     for values, text in (({'restart_every': '-1'}, 'restart_every must be >= 0'),
                          ({'executor': 'multi'}, 'executor must be one of'),
-                         ({'evaluations': '0'}, 'evaluations must be >= 1')):
+                         ({'evaluations': '0'}, 'evaluations must be >= 1'),
+                         ({'fitness_odometry': 'forearm'}, 'fitness_odometry must be one of')):
         with pytest.raises(ValueError, match=text):
             mod.options_from(values)

@@ -8,9 +8,9 @@ between the fitness and the ground-truth forward speed over the assessed window,
 the vibration (eq. 14) and the ground-truth body shaking (Σ std of the trunk's world-frame
 acceleration, from second differences of its position). Goal: ρ(fitness, speed) ≥ 0.8.
 
-Beside them, not a fitness choice: ``forearm``, the body speed the front legs' cowling
-contact gives over the same window (core.forearm_odometry), and ``swing_forearm``, the mean
-of it and the swing odometry's measured speed; their ρ(measured speed, true speed).
+Beside them, not the paper's: ``swing_forearm``, the swing odometry's x and y averaged per
+step with the front legs' cowling measurement (core.forearm_odometry, core.odometry.
+step_speeds), the same fitness otherwise.
 """
 from __future__ import annotations
 
@@ -24,14 +24,11 @@ from aibo_gait_ros.core.evaluate import (as_fast_as_possible, run_trial, truth_s
                                          truth_speed)
 from aibo_gait_ros.core.evolution import mutate
 from aibo_gait_ros.core.fitness import FitnessConfig
-from aibo_gait_ros.core.forearm_odometry import forearm_speed
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
 
-CHOICES = ('swing', 'exact')
+CHOICES = ('swing', 'exact', 'swing_forearm')
 
 
 def spearman(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
@@ -68,7 +65,6 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
     rng = np.random.default_rng(seed)
     cfg = FitnessConfig(transition=ignore, assess=seconds - ignore)
     rows = []
-    kin = LegKinematics(load_robot(robot))
     t0 = time.perf_counter()
     for k in range(n):
         genes = g0 if k == 0 else schema.clip(mutate(g0, schema.radius * scale, rng))
@@ -87,10 +83,6 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
             row[f'status_{c}'] = rep.status if rep is not None else 'none'
             row[f'vibration_{c}'] = rep.vibration if rep is not None else math.nan
             row[f'speed_{c}'] = float(rep.measured_mean[0]) if rep is not None else math.nan
-        w = slice(i0, i1 + 1)
-        row['speed_forearm'] = float(forearm_speed(kin, trial.stamps[w], trial.joint_positions[w],
-                                                   trial.paw_contacts[w])[0])
-        row['speed_swing_forearm'] = 0.5 * (row['speed_forearm'] + row['speed_swing'])
         rows.append(row)
     wall = time.perf_counter() - t0
     col = {k: np.array([r[k] for r in rows], dtype=float)
@@ -110,16 +102,13 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
                                                             col['speed_truth']),
             'spearman_vibration_shaking': spearman(col[f'vibration_{c}'],
                                                    col['shaking_truth']),
+            'mean_ratio_measured_to_truth': float(np.nanmean(col[f'speed_{c}'])
+                                                  / np.nanmean(col['speed_truth'])),
             'valid_reports': int(sum(r[f'status_{c}'] == 'ok' for r in rows)),
             'statuses': {s: int(sum(r[f'status_{c}'] == s for r in rows))
                          for s in sorted({r[f'status_{c}'] for r in rows})},
         }
         out[c]['goal_met'] = bool(out[c]['spearman_fitness_speed'] >= 0.8)
-    for c in ('forearm', 'swing_forearm'):
-        out[c] = {'spearman_measured_speed_truth_speed': spearman(col[f'speed_{c}'],
-                                                                  col['speed_truth']),
-                  'mean_ratio_to_truth': float(np.nanmean(col[f'speed_{c}'])
-                                               / np.nanmean(col['speed_truth']))}
     out['rows'] = rows
     return out
 
@@ -130,14 +119,9 @@ def summary(result: dict[str, Any]) -> str:
              f'{result["fell"]} fell, {result["wall_seconds"]:.0f} s']
     for c in CHOICES:
         r = result[c]
-        lines.append(f'{c:6s} ρ(fitness, speed) {r["spearman_fitness_speed"]:.3f} '
+        lines.append(f'{c:13s} ρ(fitness, speed) {r["spearman_fitness_speed"]:.3f} '
                      f'(goal 0.8: {"met" if r["goal_met"] else "MISSED"}), '
                      f'ρ(measured, true speed) {r["spearman_measured_speed_truth_speed"]:.3f}, '
                      f'ρ(vibration, shaking) {r["spearman_vibration_shaking"]:.3f}, '
                      f'statuses {r["statuses"]}')
-    for c in ('forearm', 'swing_forearm'):
-        if c in result:
-            lines.append(f'{c} (no fitness choice) ρ(measured, true speed) '
-                         f'{result[c]["spearman_measured_speed_truth_speed"]:.3f}, '
-                         f'{result[c]["mean_ratio_to_truth"]:.2f} of the true speed')
     return '\n'.join(lines)

@@ -7,19 +7,19 @@ and seed:
 
 * ``swing`` (the baseline, measured in the same run): the assessor's fitness, the paper's
   swing-compensated odometry;
-* ``swing_forearm``: the same fitness with the window's mean x speed replaced by its mean with
-  the front legs' cowling measurement (core.forearm_odometry), i.e. f·exp(−β(x_swing −
-  x_forearm)/2). ``bench fitness-validity`` ranks gaits at ρ 0.87–0.88 with it, against
-  0.74–0.77 with swing alone.
+* ``swing_forearm``: the assessor's fitness choice of that name: per step, x and y are the
+  mean of the swing odometry's and the front legs' cowling measurement (core.forearm_odometry,
+  core.odometry.step_speeds).
 
 The best individual by fitness and the start gait are each re-walked on 3 fresh seeds; the
 result is the best's true speed over the start's, and the ratio of each variant's mean to the
-baseline's mean. Session 6, 200 evaluations, seeds 0–3: swing 1.272 / 1.095 / 1.158 / 1.261
-(mean 1.197), swing_forearm 1.276 / 1.193 / 1.245 / 1.196 (mean 1.228); about 3.5 min a run.
+baseline's mean. Session 6 (swing_forearm then: the window's x mean with the forearms', the
+fitness scaled by exp(−β(x_swing − x_forearm)/2)), 200 evaluations, seeds 0–7: swing mean
+1.203, swing_forearm 1.245; about 3.5 min a run. docs/BENCHMARKS.md has the numbers of the
+choice as wired now.
 """
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -27,11 +27,9 @@ import numpy as np
 
 from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
 from aibo_gait_ros.core.fitness import FitnessConfig
-from aibo_gait_ros.core.forearm_odometry import forearm_speed
-from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.optimizers import make_optimizer, run as run_optimizer
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import FRAME_DT, load_robot
+from aibo_gait_ros.core.robot import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
 
 BASELINE = 'swing'
@@ -41,7 +39,6 @@ VARIANTS = ('swing', 'swing_forearm')
 def _learn(variant: str, seed: int, evaluations: int) -> dict[str, Any]:
     schema = load_schema()
     g0 = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml').as_array(schema)
-    kin = LegKinematics(load_robot('ers7'))
     cfg = FitnessConfig(transition=2.0, assess=3.0)
     i0, i1 = int(round(2.0 / FRAME_DT)), int(round(5.0 / FRAME_DT))
     told: list[tuple[float, float, np.ndarray]] = []
@@ -53,17 +50,9 @@ def _learn(variant: str, seed: int, evaluations: int) -> dict[str, Any]:
         k = len(told) + 1
         tr = run_trial('ers7', gait(x, f'e{k}'), seconds=5.0,
                        request=as_fast_as_possible('ers7'), seed=1000 * seed + k, fitness=cfg,
-                       fitness_odometry=('swing',))
-        rep = tr.fitness['swing'][0] if tr.fitness['swing'] else None
-        f = 0.0
-        if rep is not None and rep.status == 'ok':
-            f = rep.fitness
-            if variant == 'swing_forearm':
-                w = slice(i0, i1 + 1)
-                fx = float(forearm_speed(kin, tr.stamps[w], tr.joint_positions[w],
-                                         tr.paw_contacts[w])[0])
-                if math.isfinite(fx):
-                    f *= math.exp(-cfg.beta * (float(rep.measured_mean[0]) - fx) / 2.0)
+                       fitness_odometry=(variant,))
+        rep = tr.fitness[variant][0] if tr.fitness[variant] else None
+        f = rep.fitness if rep is not None and rep.status == 'ok' else 0.0
         told.append((f, float(truth_speed(tr, i0, i1)[0]), np.array(x)))
         return f
 

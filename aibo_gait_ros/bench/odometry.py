@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from aibo_gait_ros.core.evaluate import Trial, run_trial, slippery
-from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist
+from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist, step_speeds
 from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibration_walks,
                                                      fit_calibration, merge_samples,
                                                      step_samples)
@@ -91,12 +91,11 @@ def _twist_of(variant: str, step: Any, cals: dict[str, OdometryCalibration],
               bias: float) -> tuple[np.ndarray, float]:
     if variant in cals:
         cfg = cals[variant].apply(OdometryConfig())
-        m = step.executed if variant == 'forward_cal' else {
-            'exact': step.measured_exact, 'paper': step.measured,
-            'swing': step.measured_swing}[cfg.odom_source]
+        m = step.executed if variant == 'forward_cal' else step_speeds(step, cfg.odom_source)
         return calibrated_twist(cfg, m, step.executed, bias)
-    return {'exact': step.measured_exact, 'paper': step.measured, 'swing': step.measured_swing,
-            'forward': step.executed}[variant], bias
+    if variant == 'forward':
+        return step.executed, bias
+    return step_speeds(step, variant), bias
 
 
 def evaluate_trial(trial: Trial, skip: float = 1.0,

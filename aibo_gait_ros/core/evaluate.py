@@ -30,6 +30,7 @@ import numpy as np
 from aibo_gait_ros.core.engine import WalkingEngine, kinematic_top_speed
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
 from aibo_gait_ros.core.kinematics import LegKinematics
+from aibo_gait_ros.core.forearm_odometry import Forearms
 from aibo_gait_ros.core.odometry import (HindFeet, JointFrame, OdometryConfig,
                                          OdometryEstimator, OdomState, PhaseSample, StepResult)
 from aibo_gait_ros.core.robot import FRAME_DT, LEGS, RobotConfig, load_robot
@@ -98,7 +99,7 @@ def run_trial(robot: str | RobotConfig, gait: GaitSet, *, seconds: float = 5.0,
 
     ``request`` is constant or a function of time (s); default "as fast as possible".
     ``sim_options`` a :class:`SimOptions` (default: noise per ``noise``, field protocol on).
-    ``fitness_odometry`` names one assessor per odometry choice (swing, paper, exact), all
+    ``fitness_odometry`` names one assessor per odometry choice (core.odometry.ODOMETRY_SOURCES), all
     with ``fitness`` settings otherwise. If an assessor has not reported at ``seconds``, the
     run goes on for at most ``until_reported`` s more (its window needs its last steps).
     ``statistics_from`` (s): the simulator's contact/slip statistics restart then.
@@ -123,8 +124,10 @@ def run_trial(robot: str | RobotConfig, gait: GaitSet, *, seconds: float = 5.0,
     if pose_jitter > 0:
         pose0 = pose0 + np.random.default_rng([seed, 7]).uniform(-pose_jitter, pose_jitter, 12)
     frame = sim.reset(pose0, x=start[0], y=start[1], yaw=start[2])
-    feet = HindFeet(LegKinematics(cfg).forward)
-    est = OdometryEstimator(odometry or OdometryConfig())
+    kin = LegKinematics(cfg)
+    feet = HindFeet(kin.forward)
+    forearms = Forearms(kin)
+    est = OdometryEstimator(odometry or OdometryConfig(), forearms)
     base = fitness or FitnessConfig()
     assessors = {k: FitnessAssessor(dataclasses.replace(base, odometry=k))
                  for k in fitness_odometry}
@@ -166,7 +169,8 @@ def run_trial(robot: str | RobotConfig, gait: GaitSet, *, seconds: float = 5.0,
             left, right = feet.positions(frame.joint_positions)
             paws = frame.paw_contacts
             updates = est.add_frame(JointFrame(frame.stamp, left, right, bool(paws[2]),
-                                               bool(paws[3])))
+                                               bool(paws[3]),
+                                               forearms.angles(frame.joint_positions)))
             updates += est.add_phase(sample)
             for k, a in assessors.items():
                 reports[k] += a.on_phase(sample)

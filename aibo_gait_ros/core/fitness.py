@@ -74,7 +74,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aibo_gait_ros.core.errors import FitnessError
-from aibo_gait_ros.core.odometry import CONTACT_REASONS, PhaseSample, StepResult
+from aibo_gait_ros.core.odometry import (CONTACT_REASONS, ODOMETRY_SOURCES, PhaseSample,
+                                         StepResult, step_speeds)
 
 #: statuses of a FitnessResult
 OK = 'ok'
@@ -131,7 +132,6 @@ class FitnessResult:
     steps_missing: int = 0
 
 
-_ODOMETRY = {'swing': 'measured_swing', 'paper': 'measured', 'exact': 'measured_exact'}
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,9 @@ class FitnessConfig:
     #: frame): the release reaches the assessor a frame or two late, and a step boundary makes
     #: the restarted window — and its vibration samples — the same in every run.
     restart_at_step_start: bool = True
-    #: 'swing' (eq. 12 + 6–8, the paper's), 'paper' (eq. 1 + 6–8) or 'exact'
+    #: 'swing' (eq. 12 + 6–8, the paper's), 'paper' (eq. 1 + 6–8), 'exact', or 'swing_forearm' /
+    #: 'exact_forearm' (x, y averaged with the front legs' cowling measurement; not the paper's:
+    #: core.odometry.step_speeds)
     odometry: str = 'swing'
     min_linear: float = 0.05      # m/s, request as asked below this (and below min_angular) …
     min_angular: float = 0.3      # rad/s … is too slow to judge: that time does not count
@@ -167,8 +169,8 @@ class FitnessConfig:
     sensor_timeout: float = 2.0   # s of steady time without step_phase or IMU samples
 
     def __post_init__(self) -> None:
-        if self.odometry not in _ODOMETRY:
-            raise FitnessError(f'odometry must be one of {tuple(_ODOMETRY)}')
+        if self.odometry not in ODOMETRY_SOURCES:
+            raise FitnessError(f'odometry must be one of {ODOMETRY_SOURCES}')
         if self.transition < 0 or not self.assess > 0:
             raise FitnessError('transition must be >= 0 and assess > 0')
         for name in ('alpha', 'beta', 'gamma', 'min_linear', 'min_angular', 'result_wait',
@@ -495,13 +497,12 @@ class FitnessAssessor:
 
     def _report(self, att: _Attempt, expected: list[int]) -> None:
         cfg = self.config
-        field_name = _ODOMETRY[cfg.odometry]
         errors, measured, requested = [], [], []
         for k in expected:
             step = self._steps.get((att.gait_id, k))
             if step is None:
                 continue
-            m = np.asarray(getattr(step, field_name), dtype=float)
+            m = step_speeds(step, cfg.odometry)
             r = np.asarray(step.requested, dtype=float)
             if not np.all(np.isfinite(r)):
                 continue

@@ -25,27 +25,89 @@ Measured, the 100 perturbations of ``bench fitness-validity`` (seed 0 and seed 1
 - the mean of the two: 0.866 and 0.882.
 
 The two errors are nearly independent: their residuals correlate at 0.01–0.11. This is not
-the paper's method, and no fitness choice uses it yet. The bench reports it so that the
-numbers can be reproduced.
+the paper's method. :class:`Forearms` is the adapter the odometry estimator uses to put the
+measurement into every step result (``StepResult.measured_forearm``); the odometry choices
+``swing_forearm`` and ``exact_forearm`` (core.odometry.step_speeds) average it with the hind
+feet's x and y.
 """
 from __future__ import annotations
 
 import math
+from typing import Mapping, Sequence
 
 import numpy as np
 
+from aibo_gait_ros.core.errors import OdometryError
 from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
+from aibo_gait_ros.core.robot import JOINT_NAMES, JOINTS, LEGS
 
-__all__ = ['DIAGONAL', 'forearm_speed']
+__all__ = ['DIAGONAL', 'FRONT_LEGS', 'Forearms', 'forearm_speed']
 
 #: each front leg and the hind leg that moves with it in a trot
 DIAGONAL = {'lf': 'rh', 'rf': 'lh'}
+#: the order of the front legs in a (2, 3) array of front angles
+FRONT_LEGS = ('lf', 'rf')
 
 
-def _angles(joints: np.ndarray, leg: str) -> np.ndarray:
-    i = JOINT_NAMES.index(f'{leg}_rotator')
-    return joints[i:i + 3]
+class Forearms:
+    """The front legs' measured angles → the body's speed (the odometry estimator's adapter).
+
+    ``angles`` picks the front legs' (2, 3) angles (``FRONT_LEGS`` order) out of a mapping
+    joint name → rad or a (12,) array in ``JOINT_NAMES`` order; ``speed`` is the module's
+    measurement over a stretch of frames, gated by the hind paws' switches (left = lh,
+    right = rh).
+    """
+
+    def __init__(self, kinematics: LegKinematics) -> None:
+        self._kin = kinematics
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The six joint names whose angles :meth:`angles` reads."""
+        return tuple(f'{leg}_{j}' for leg in FRONT_LEGS for j in JOINTS)
+
+    def angles(self, angles: Mapping[str, float] | np.ndarray | Sequence[float]) -> np.ndarray:
+        """(2, 3) front-leg angles, rad."""
+        if isinstance(angles, Mapping):
+            try:
+                return np.array([[angles[f'{leg}_{j}'] for j in JOINTS] for leg in FRONT_LEGS],
+                                dtype=float)
+            except KeyError as exc:
+                raise OdometryError(f'joint angle {exc.args[0]} missing') from None
+        a = np.asarray(angles, dtype=float)
+        if a.shape != (len(JOINT_NAMES),):
+            raise OdometryError(f'angles must be ({len(JOINT_NAMES)},), got {a.shape}')
+        return np.stack([a[_first(leg):_first(leg) + 3] for leg in FRONT_LEGS])
+
+    def speed(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
+              hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]
+              ) -> np.ndarray:
+        """(vx, vy) m/s over frames (T,): ``front`` (T, 2, 3) angles, the hind switches (T,).
+        NaN without a frame pair whose diagonal hind switch is closed in both frames."""
+        t = np.asarray(stamps, dtype=float)
+        q = np.asarray(front, dtype=float)
+        hind = {'lh': np.asarray(hind_left, dtype=bool), 'rh': np.asarray(hind_right, dtype=bool)}
+        if q.shape != (len(t), 2, 3) or any(h.shape != t.shape for h in hind.values()):
+            raise ValueError(f'front must be ({len(t)}, 2, 3) and the switches ({len(t)},), '
+                             f'got {q.shape}, {hind["lh"].shape}, {hind["rh"].shape}')
+        kin = self._kin
+        moved = np.zeros(2)
+        time = 0.0
+        for k, leg in enumerate(FRONT_LEGS):
+            g = hind[DIAGONAL[leg]]
+            for i in np.flatnonzero(g[:-1] & g[1:]):
+                dt = t[i + 1] - t[i]
+                if not dt > 0.0:
+                    continue
+                a, b = q[i, k], q[i + 1, k]
+                c = kin.cowling_point(leg, kin.lower_leg_inclination(leg, a))
+                moved -= (kin.forward(leg, b, c) - kin.forward(leg, a, c))[:2]
+                time += dt
+        return moved / time if time > 0.0 else np.full(2, math.nan)
+
+
+def _first(leg: str) -> int:
+    return JOINT_NAMES.index(f'{leg}_{JOINTS[0]}')
 
 
 def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
@@ -59,16 +121,5 @@ def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
     if q.shape != (len(t), len(JOINT_NAMES)) or g.shape != (len(t), len(LEGS)):
         raise ValueError(f'joints must be ({len(t)}, {len(JOINT_NAMES)}) and paws '
                          f'({len(t)}, {len(LEGS)}), got {q.shape} and {g.shape}')
-    moved = np.zeros(2)
-    time = 0.0
-    for front, hind in DIAGONAL.items():
-        h = LEGS.index(hind)
-        for i in np.flatnonzero(g[:-1, h] & g[1:, h]):
-            dt = t[i + 1] - t[i]
-            if not dt > 0.0:
-                continue
-            a, b = _angles(q[i], front), _angles(q[i + 1], front)
-            c = kinematics.cowling_point(front, kinematics.lower_leg_inclination(front, a))
-            moved -= (kinematics.forward(front, b, c) - kinematics.forward(front, a, c))[:2]
-            time += dt
-    return moved / time if time > 0.0 else np.full(2, math.nan)
+    front = np.stack([q[:, _first(leg):_first(leg) + 3] for leg in FRONT_LEGS], axis=1)
+    return Forearms(kinematics).speed(t, front, g[:, LEGS.index('lh')], g[:, LEGS.index('rh')])

@@ -38,6 +38,13 @@ Robustness. Each step is checked, in this order, and marked invalid with a reaso
   one foot's contact fraction is below ``min_contact_fraction``. The paper's numbers
   (``measured``, ``measured_swing``) are kept — they are what eqs. (1)/(12) give, zero
   displacement for a foot without contact — but the exact variant is NaN (underdetermined).
+
+Beside the hind feet, not the paper's: given a :class:`~aibo_gait_ros.core.forearm_odometry.
+Forearms` adapter and the front legs' angles with each frame, every step also carries
+``measured_forearm``, the body's (x, y) speed from the front legs' cowling contact gated by the
+diagonal hind switch (θ NaN: one forearm at a time is on the ground). :func:`step_speeds`
+names the speeds of each odometry choice; ``swing_forearm`` and ``exact_forearm`` average the
+hind feet's x and y with the forearms' and keep the hind feet's θ.
 """
 from __future__ import annotations
 
@@ -308,13 +315,15 @@ def stance_runs(contact: np.ndarray | Sequence[bool], min_frames: int, trim: int
 
 @dataclass(frozen=True)
 class JointFrame:
-    """One 8 ms frame: both hind paws' positions in the body frame (m) and their paw switches."""
+    """One 8 ms frame: both hind paws' positions in the body frame (m) and their paw switches;
+    optionally the front legs' angles (2, 3) rad (lf, rf: ``Forearms.angles``)."""
 
     stamp: float
     left: np.ndarray            # (2,) or (3,) left hind paw (lh)
     right: np.ndarray           # (2,) or (3,) right hind paw (rh)
     contact_left: bool
     contact_right: bool
+    front: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -351,6 +360,9 @@ class StepResult:
     requested: np.ndarray         # request as asked, mean over the step's phase samples
     executed: np.ndarray          # after the engine's limits, mean likewise (forward odometry)
     contact_fraction: np.ndarray  # (2,) left, right: contact time / duration
+    #: the front legs' cowling measurement (x, y, NaN); NaN without a Forearms adapter, without
+    #: front angles in every frame of the step, or where all speeds are NaN
+    measured_forearm: np.ndarray = field(default_factory=lambda: np.array(_NAN3))
 
     @property
     def reason_code(self) -> str:
@@ -378,7 +390,7 @@ class OdomState:
     pose_covariance: np.ndarray   # (3, 3) over (x, y, yaw)
     twist_covariance: np.ndarray  # (3, 3) over (vx, vy, ω)
     forward_pose: np.ndarray      # (3,) the forward-odometry baseline (executed requests)
-    source: str                   # which speeds moved the pose: 'exact', 'swing', 'paper',
+    source: str                   # which speeds moved the pose: an ODOMETRY_SOURCES choice,
     #                               'forward' (fallback for an invalid step) or 'hold'
     distance: float               # path length integrated so far, m
 
@@ -398,7 +410,27 @@ class StepUpdate:
 
 
 _SEGMENTATIONS = ('phase', 'contact')
-_SOURCES = ('exact', 'swing', 'paper')
+#: the odometry choices: the hind feet's speeds, and those averaged with the forearms' (x, y)
+ODOMETRY_SOURCES = ('exact', 'swing', 'paper', 'swing_forearm', 'exact_forearm')
+_SOURCES = ODOMETRY_SOURCES
+
+
+def step_speeds(step: StepResult, source: str) -> np.ndarray:
+    """The (x, y, θ) speeds of ``step`` for the odometry choice ``source`` (ODOMETRY_SOURCES).
+
+    ``<base>_forearm``: x and y are the mean of the base's and ``measured_forearm``'s, θ is the
+    base's. The two measure with different legs, and their errors are nearly independent
+    (core.forearm_odometry); NaN when either is.
+    """
+    if source not in ODOMETRY_SOURCES:
+        raise OdometryError(f'odometry must be one of {ODOMETRY_SOURCES}, got {source!r}')
+    base, _, forearm = source.partition('_')
+    m = {'exact': step.measured_exact, 'swing': step.measured_swing, 'paper': step.measured}[base]
+    if not forearm:
+        return np.asarray(m, dtype=float)
+    out = np.array(m, dtype=float)
+    out[:2] = 0.5 * (out[:2] + np.asarray(step.measured_forearm, dtype=float)[:2])
+    return out
 _INVALID_POLICIES = ('forward', 'hold')
 _HEADING_SOURCES = ('measured', 'executed', 'blend')
 _STANCE_VELOCITIES = ('slope', 'displacement')
@@ -560,6 +592,7 @@ class _Pending:
     left: np.ndarray | None = None
     right: np.ndarray | None = None
     contact: tuple[bool, bool] | None = None
+    front: np.ndarray | None = None
 
 
 @dataclass
@@ -638,12 +671,16 @@ class OdometryEstimator:
     already reported as ``frame_gap``.
     """
 
-    def __init__(self, config: OdometryConfig | None = None) -> None:
+    def __init__(self, config: OdometryConfig | None = None, forearms=None) -> None:
+        """``forearms``: a :class:`~aibo_gait_ros.core.forearm_odometry.Forearms` (anything
+        with its ``speed``) to measure ``measured_forearm`` from the frames' front angles."""
         self.config = config or OdometryConfig()
+        self._forearms = forearms
         self._pending: dict[int, _Pending] = {}
         self._stamps: list[float] = []
         self._left: list[np.ndarray] = []
         self._right: list[np.ndarray] = []
+        self._front: list[np.ndarray | None] = []
         self._cl: list[bool] = []
         self._cr: list[bool] = []
         self._pos_frontier = -math.inf
@@ -674,12 +711,15 @@ class OdometryEstimator:
     def add_frame(self, frame: JointFrame) -> list[StepUpdate]:
         """A frame with both hind paws' positions and paw switches."""
         self._store(frame.stamp, left=frame.left, right=frame.right,
-                    contact=(bool(frame.contact_left), bool(frame.contact_right)))
+                    contact=(bool(frame.contact_left), bool(frame.contact_right)),
+                    front=frame.front)
         return self._process()
 
-    def add_positions(self, stamp: float, left: np.ndarray, right: np.ndarray) -> list[StepUpdate]:
-        """Hind paw positions (from ``joint_states`` via forward kinematics, see :class:`HindFeet`)."""
-        self._store(stamp, left=left, right=right)
+    def add_positions(self, stamp: float, left: np.ndarray, right: np.ndarray,
+                      front: np.ndarray | None = None) -> list[StepUpdate]:
+        """Hind paw positions (from ``joint_states`` via forward kinematics, see :class:`HindFeet`),
+        and optionally the front legs' angles (2, 3) of the same message."""
+        self._store(stamp, left=left, right=right, front=front)
         return self._process()
 
     def add_contacts(self, stamp: float, left: bool, right: bool) -> list[StepUpdate]:
@@ -711,7 +751,8 @@ class OdometryEstimator:
     # -- buffering -----------------------------------------------------------------------------
 
     def _store(self, stamp: float, *, left: np.ndarray | None = None,
-               right: np.ndarray | None = None, contact: tuple[bool, bool] | None = None) -> None:
+               right: np.ndarray | None = None, contact: tuple[bool, bool] | None = None,
+               front: np.ndarray | None = None) -> None:
         stamp = float(stamp)
         if stamp < self._horizon - 1e-6:
             self.late_frames += 1
@@ -726,6 +767,11 @@ class OdometryEstimator:
             if l3.shape not in ((2,), (3,)) or r3.shape not in ((2,), (3,)):
                 raise OdometryError('foot positions must be (2,) or (3,)')
             pend.left, pend.right = l3[:2].copy(), r3[:2].copy()
+            if front is not None:
+                f = np.asarray(front, dtype=float)
+                if f.shape != (2, 3):
+                    raise OdometryError(f'front angles must be (2, 3), got {f.shape}')
+                pend.front = f.copy()
             self._pos_frontier = max(self._pos_frontier, stamp)
         if contact is not None:
             pend.contact = contact
@@ -738,6 +784,7 @@ class OdometryEstimator:
             self._stamps.insert(i, stamp)
             self._left.insert(i, pend.left)
             self._right.insert(i, pend.right)   # type: ignore[arg-type]
+            self._front.insert(i, pend.front)
             self._cl.insert(i, pend.contact[0])
             self._cr.insert(i, pend.contact[1])
 
@@ -776,12 +823,14 @@ class OdometryEstimator:
         self._horizon = max(self._horizon, before)
         i = bisect.bisect_left(self._stamps, before)
         del self._stamps[:i], self._left[:i], self._right[:i], self._cl[:i], self._cr[:i]
+        del self._front[:i]
 
     def _prune(self, before: float) -> None:
         margin = (self.config.debounce_frames + 2) * self.config.frame_dt
         self._horizon = before - margin
         i = bisect.bisect_left(self._stamps, self._horizon)
         del self._stamps[:i], self._left[:i], self._right[:i], self._cl[:i], self._cr[:i]
+        del self._front[:i]
         for k in [k for k, p in self._pending.items() if p.stamp < self._horizon]:
             del self._pending[k]
         j = bisect.bisect_left(self._phase_stamps, before - 1e-9)
@@ -850,7 +899,7 @@ class OdometryEstimator:
         i0 = self._snap(t, step.start)
         i1 = self._snap(t, step.end)
         nan = np.array(_NAN3)
-        measured = swing = exact = nan
+        measured = swing = exact = forearm = nan
         fractions = np.full(2, math.nan)
         duration = step.end - step.start
         if not reason:
@@ -892,12 +941,20 @@ class OdometryEstimator:
                 stance_stats(ts, pr, stance_runs(cr, cfg.min_stance_frames,
                                                  cfg.stance_trim_frames)),
                 cfg.stance_velocity)
+            fronts = [self._front[i] for i in sel]
+            if self._forearms is not None and all(f is not None for f in fronts):
+                # gated by the raw switches: with the debounced ones (2 frames) the ERS-7 start
+                # gait's steps read 0.20 m/s instead of 0.25, against a true 0.29
+                raw_l = np.array([self._cl[i] for i in sel])
+                raw_r = np.array([self._cr[i] for i in sel])
+                forearm = np.array([*self._forearms.speed(ts, np.array(fronts), raw_l, raw_r),
+                                    math.nan])
             worst = max(sl.switches, sr.switches)
             if not reason and worst > cfg.max_contact_switches:
                 side = 'left' if sl.switches >= sr.switches else 'right'
                 reason = (f'{CONTACT_CHATTER}: the {side} hind foot switched {worst} times '
                           f'(debounce {cfg.debounce_frames} frames)')
-                measured = swing = exact = nan
+                measured = swing = exact = forearm = nan
             elif not reason and sl.contact_time <= 0 and sr.contact_time <= 0:
                 reason = f'{NO_CONTACT}: neither hind foot touched the ground'
             elif not reason and min(fractions) < cfg.min_contact_fraction:
@@ -911,7 +968,7 @@ class OdometryEstimator:
             reason = phase_reason
         result = StepResult(step.gait_id, step.step_index, step.start, step.end, duration,
                             not reason, reason, measured, swing, exact, requested, executed,
-                            fractions)
+                            fractions, forearm)
         self._closed_until = step.end
         self._prune(step.end)
         odom = self._integrate(result)
@@ -941,8 +998,7 @@ class OdometryEstimator:
 
     def _integrate(self, step: StepResult) -> OdomState:
         cfg = self.config
-        chosen = {'exact': step.measured_exact, 'swing': step.measured_swing,
-                  'paper': step.measured}[cfg.odom_source]
+        chosen = step_speeds(step, cfg.odom_source)
         factor = 1.0
         if step.valid and np.all(np.isfinite(chosen)):
             twist, self._heading_bias = calibrated_twist(cfg, chosen, step.executed,

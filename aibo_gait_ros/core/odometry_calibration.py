@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.odometry import OdometryConfig, calibrated_twist
+from aibo_gait_ros.core.odometry import OdometryConfig, calibrated_twist, step_speeds
 
 #: The walks of :func:`calibrate`, as fractions of the robot's "as fast as possible" forward
 #: speed (x, y) and rad/s (θ): forward, both sideways, both turns, two curves, a diagonal.
@@ -87,8 +87,7 @@ def step_samples(trial: Any, *, odom_source: str = 'exact', skip: float = 1.0
     ``truth`` (n, 3) and ``duration`` (n,)."""
     rows: dict[str, list] = {'measured': [], 'executed': [], 'truth': [], 'duration': []}
     for st in trial.steps:
-        m = {'exact': st.measured_exact, 'swing': st.measured_swing,
-             'paper': st.measured}[odom_source]
+        m = step_speeds(st, odom_source)
         if st.start < skip - 1e-9 or not st.valid or not np.all(np.isfinite(m)) \
                 or not np.all(np.isfinite(st.executed)) or st.duration <= 0:
             continue

@@ -42,7 +42,8 @@ class FitnessAssessorNode(Node):
         transition (float, 2.0): s of valid time ignored at the start of an individual.
         assess (float, 3.0): s of valid time assessed after it.
         odometry (str, 'swing'): measured speeds used: swing (eq. 12 + 6–8, the paper's),
-            paper (eq. 1 + 6–8) or exact (the exact variant).
+            paper (eq. 1 + 6–8), exact (the exact variant), or swing_forearm / exact_forearm
+            (x and y averaged with ``StepOdometry.measured_forearm``; not the paper's).
         min_linear (float, 0.05), min_angular (float, 0.3): m/s, rad/s; a request (as asked)
             below both is too slow to judge a gait: that time does not count.
         count_contact_invalid (bool, true): steps invalid only for lack of contact count with

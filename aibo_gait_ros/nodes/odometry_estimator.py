@@ -16,6 +16,7 @@ from aibo_gait_ros.conversions import (FOOT_CONTACTS_FIELDS, JOINT_STATE_FIELDS,
                                        odom_state_to_msg, stamp_to_float,
                                        step_phase_to_sample, step_result_to_msg)
 from aibo_gait_ros.core.errors import AiboGaitError, OdometryError
+from aibo_gait_ros.core.forearm_odometry import Forearms
 from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstimator,
                                          StepUpdate)
@@ -59,7 +60,12 @@ class OdometryEstimatorNode(Node):
         min_contact_fraction (float, 0.05): a foot on the ground less than this → ``low_contact``.
         max_gap_frames (float, 1.5): a gap between frames longer than this marks ``frame_gap``.
         radius (float, 0.0): r of eqs. (6)–(8), m; 0: the hind feet's mean lateral distance.
-        odom_source (str, 'exact'): the speeds that move ``odom``: exact, swing or paper.
+        odom_source (str, 'exact'): the speeds that move ``odom``: exact, swing, paper, or
+            swing_forearm / exact_forearm (x, y averaged with ``measured_forearm``).
+        forearm (bool, true): also measure the body's speed from the front legs' angles
+            (``StepOdometry.measured_forearm``, core/forearm_odometry.py; needs ``legs`` lh, rh,
+            whose switches gate the diagonal forearms). A frame without the front joints' angles
+            still counts for the hind feet; its step's ``measured_forearm`` is NaN.
         invalid_policy (str, 'forward'): an invalid step moves ``odom`` by the executed
             request (``forward``, with 10× the noise) or not at all (``hold``).
         scale (float[3], [1, 1, 1]): calibration gains on ``odom``'s (x, y, θ) twist.
@@ -142,8 +148,15 @@ class OdometryEstimatorNode(Node):
         self._child_frame_id = p('child_frame_id', 'base_link').value
         depth = int(p('queue_depth', 1000).value)
         self._legs = legs
-        self._feet = HindFeet(LegKinematics(robot).forward, legs)
-        self._estimator = OdometryEstimator(self._config)
+        kin = LegKinematics(robot)
+        self._feet = HindFeet(kin.forward, legs)
+        self._forearms = Forearms(kin) if p('forearm', True).value else None
+        if self._forearms is not None and legs != ('lh', 'rh'):
+            raise OdometryError(f'forearm odometry is gated by the hind switches: legs must be '
+                                f'[lh, rh] (got {list(legs)}), or set forearm false')
+        names = self._feet.joint_names
+        self._names = names + (self._forearms.joint_names if self._forearms else ())
+        self._estimator = OdometryEstimator(self._config, self._forearms)
         self._last_odom = -float('inf')
         self._late = 0
         self._warned: dict[str, float] = {}
@@ -163,20 +176,29 @@ class OdometryEstimatorNode(Node):
                        for topic in self._delivered}, fields=STEP_PHASE_FIELDS)
         self.get_logger().info(
             f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {segmentation}, '
-            f'odom from {self._config.odom_source}')
+            f'odom from {self._config.odom_source}, forearms {"on" if self._forearms else "off"}')
 
     # -- callbacks -----------------------------------------------------------------------------
 
     def _on_joints(self, msg: JointState) -> None:
         self._delivered['joint_states'] = True
         stamp = stamp_to_float(msg.header.stamp)
+        front = None
         try:
-            left, right = self._feet.positions(
-                joint_state_to_angles(msg, self._feet.joint_names))
+            try:
+                angles = joint_state_to_angles(msg, self._names)
+                if self._forearms is not None:
+                    front = self._forearms.angles(angles)
+            except InputMessageError as exc:
+                angles = joint_state_to_angles(msg, self._feet.joint_names)
+                if self._forearms is not None:    # the hind feet alone still measure
+                    self._warn('front' + re.sub(r'[0-9.]+', '#', str(exc)),
+                               f'measured_forearm NaN at t={stamp:.3f}: {exc}')
+            left, right = self._feet.positions(angles)
         except (InputMessageError, AiboGaitError) as exc:
             self._skip('joint_states', stamp, exc)
             return
-        self._publish(self._estimator.add_positions(stamp, left, right))
+        self._publish(self._estimator.add_positions(stamp, left, right, front))
         self._maybe_odom(stamp)
 
     def _on_contacts(self, msg: FootContacts) -> None:

@@ -73,12 +73,12 @@ def test_default_weights_separate_a_ten_percent_speed_difference():
 
 
 def step_result(gait, k, start, measured_x, *, valid=True, reason='', exact_x=None,
-                requested=(0.6, 0.0, 0.0)):
+                requested=(0.6, 0.0, 0.0), forearm=(math.nan, math.nan, math.nan)):
     m = np.array([measured_x, 0.0, 0.0])
     e = np.array([measured_x if exact_x is None else exact_x, 0.0, 0.0])
     return StepResult(gait, k, start, start + N * DT, N * DT, valid, reason, m, m, e,
                       np.array(requested, dtype=float), np.array(requested, dtype=float),
-                      np.array([0.5, 0.5]))
+                      np.array([0.5, 0.5]), np.array(forearm, dtype=float))
 
 
 class Robot:
@@ -384,6 +384,21 @@ def test_odometry_parameter_selects_the_exact_variant():
     res = Robot(FitnessAssessor(FitnessConfig(odometry='exact'))).run_until(
         16.5, step_kw=lambda k: {'exact_x': 0.5})
     assert res[0].error == pytest.approx(0.1)
+
+
+def test_odometry_parameter_selects_swing_forearm():
+    """odometry='swing_forearm': x and y are the mean of the swing odometry's and the
+    forearms' (0.3 and (0.4, 0.02) → (0.35, 0.01)), θ the swing odometry's (0): per step
+    |0.35 − 0.6| + |0.01| = 0.26. A step whose forearm reading is NaN is skipped, as a NaN
+    exact variant is: 4 of the window's steps 5–9 count."""
+    res = Robot(FitnessAssessor(FitnessConfig(odometry='swing_forearm'))).run_until(
+        16.5, step_kw=lambda k: {'forearm': (0.4, 0.02, math.nan)})
+    assert res[0].error == pytest.approx(0.26)
+    np.testing.assert_allclose(res[0].measured_mean, (0.35, 0.01, 0.0))
+    res = Robot(FitnessAssessor(FitnessConfig(odometry='swing_forearm'))).run_until(
+        16.5, step_kw=lambda k: {'forearm': (0.4, 0.02, math.nan) if k != 6 else
+                                 (math.nan, math.nan, math.nan)})
+    assert res[0].steps_assessed == 4 and res[0].error == pytest.approx(0.26)
 
 
 def test_config_rejects_unknown_odometry():

@@ -7,11 +7,14 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
-from aibo_gait_ros.core.forearm_odometry import DIAGONAL, forearm_speed
+from aibo_gait_ros.core.forearm_odometry import DIAGONAL, FRONT_LEGS, Forearms, forearm_speed
 from aibo_gait_ros.core.kinematics import LegKinematics
+from aibo_gait_ros.core.odometry import (JointFrame, OdometryConfig, OdometryEstimator,
+                                         step_speeds)
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, load_robot
 from aibo_gait_ros.core.schema import load_gait
+from odostreams import phases, trot
 
 
 @pytest.fixture(scope='module')
@@ -73,3 +76,113 @@ def test_on_the_simulator_it_reads_near_the_true_speed(kin):
     v = forearm_speed(kin, tr.stamps[w], tr.joint_positions[w], tr.paw_contacts[w])
     true = truth_speed(tr, i0, i1)[0]
     assert math.isfinite(v[0]) and abs(v[0] / true - 1.0) < 0.15, (v, true)
+
+
+def _runs(gate: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], gate.astype(int), [0]])))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def _pinned_trot(kin, v: float, n_steps: int = 5, n: int = 60):
+    """odostreams.trot at (v, 0, 0) plus front-leg angles (N, 2, 3): each forearm's cowling
+    point pinned to the floor while its diagonal hind paw stands, the angles interpolated
+    between those stances (a swing, which the gate ignores)."""
+    stamps, pl, pr, cl, cr = trot((v, 0.0, 0.0), n_steps, n)
+    front = np.zeros((len(stamps), 2, 3))
+    for k, leg in enumerate(FRONT_LEGS):
+        gate = cr if DIAGONAL[leg] == 'rh' else cl
+        known = []
+        for a, b in _runs(gate):
+            start = np.array([0.10 + v * (b - a - 1) * FRAME_DT / 2,
+                              0.06 if leg == 'lf' else -0.06, -0.085])
+            a0, ok = kin.inverse(leg, start)
+            assert ok
+            c = kin.cowling_point(leg, kin.lower_leg_inclination(leg, a0))
+            p0 = kin.forward(leg, a0, c)
+            for j in range(a, b):
+                q, ok = kin.inverse(leg, p0 - np.array([v * (j - a) * FRAME_DT, 0.0, 0.0]),
+                                    point=c)
+                assert ok
+                front[j, k] = q
+                known.append(j)
+        for d in range(3):
+            front[:, k, d] = np.interp(np.arange(len(stamps)), known, front[known, k, d])
+    return stamps, pl, pr, cl, cr, front
+
+
+def _feed(est, stamps, pl, pr, cl, cr, front, samples, without_front=()):
+    out = []
+    for i, t in enumerate(stamps):
+        f = None if i in without_front else front[i]
+        out += est.add_frame(JointFrame(float(t), pl[i], pr[i], bool(cl[i]), bool(cr[i]), f))
+        out += est.add_phase(samples[i])
+    return [u.step for u in out]
+
+
+def test_the_estimator_puts_the_forearms_into_every_step(kin):
+    """A synthetic trot at 0.25 m/s whose hind feet (odostreams) and forearms (pinned while
+    their diagonal hind paw stands) both do not slide: every step's measured_forearm reads
+    0.25 m/s within 2 % (as the pinned leg above), y within 5 mm/s; the swing_forearm choice is
+    the mean of it and the swing odometry in x and y, with the swing odometry's θ."""
+    stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
+    samples = phases(stamps, 60, (0.25, 0.0, 0.0))
+    steps = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+                  front, samples)
+    assert len(steps) == 4
+    for st in steps:
+        assert st.valid, st.reason
+        assert st.measured_forearm[0] == pytest.approx(0.25, rel=0.02)
+        assert abs(st.measured_forearm[1]) < 0.005 and math.isnan(st.measured_forearm[2])
+        both = step_speeds(st, 'swing_forearm')
+        np.testing.assert_allclose(both[:2], (st.measured_swing[:2] + st.measured_forearm[:2]) / 2)
+        assert both[2] == st.measured_swing[2]
+        np.testing.assert_array_equal(step_speeds(st, 'swing'), st.measured_swing)
+
+
+def test_a_frame_without_front_angles_leaves_only_its_step_without_forearms(kin):
+    """The front angles missing in one frame of the second step (a joint_states without the
+    front joints): that step's measured_forearm is NaN, its hind-feet speeds unchanged; without
+    a Forearms adapter every step's is NaN."""
+    stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
+    samples = phases(stamps, 60, (0.25, 0.0, 0.0))
+    full = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+                 front, samples)
+    holed = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+                  front, samples, without_front={90})
+    assert [bool(np.isnan(s.measured_forearm[0])) for s in holed] == [False, True, False, False]
+    for a, b in zip(full, holed):
+        np.testing.assert_array_equal(a.measured_swing, b.measured_swing)
+        np.testing.assert_array_equal(a.measured_exact, b.measured_exact)
+    plain = _feed(OdometryEstimator(), stamps, pl, pr, cl, cr, front, samples)
+    assert all(np.isnan(s.measured_forearm).all() for s in plain)
+
+
+def test_step_speeds_refuses_an_unknown_choice():
+    from aibo_gait_ros.core.errors import OdometryError
+    with pytest.raises(OdometryError, match='odometry must be one of'):
+        step_speeds(None, 'forearm')
+    with pytest.raises(OdometryError):
+        OdometryConfig(odom_source='paper_forearm')
+
+
+def test_on_the_simulator_the_steps_forearms_read_near_the_true_speed(kin):
+    """The same walk through run_trial's estimator: the duration-weighted mean of the window's
+    steps' measured_forearm is within 20 % of the true speed over those steps (measured: 0.247
+    against 0.294, 0.84; gated by the debounced switches it read 0.20, 0.68; the 100
+    perturbations of bench fitness-validity read 0.95 of the truth on average);
+    the swing_forearm fitness choice reports, and its measured x is the mean of the swing
+    choice's and the forearms' (the same steps)."""
+    gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
+    tr = run_trial('ers7', gait, seconds=5.0, request=as_fast_as_possible('ers7'),
+                   fitness_odometry=('swing', 'swing_forearm'))
+    inside = [s for s in tr.steps if s.start >= 2.0 - 1e-6 and s.end <= 5.0 + 1e-6 and s.valid]
+    assert len(inside) >= 3          # steps of 0.64 s
+    true = truth_speed(tr, int(round(inside[0].start / FRAME_DT)),
+                       int(round(inside[-1].end / FRAME_DT)))[0]
+    v = sum(s.measured_forearm[0] * s.duration for s in inside) / sum(s.duration for s in inside)
+    assert abs(v / true - 1.0) < 0.20, (v, true)
+    sw, both = tr.fitness['swing'][0], tr.fitness['swing_forearm'][0]
+    assert both.status == 'ok' and both.steps_assessed == sw.steps_assessed
+    fore = np.mean([s.measured_forearm[0] for s in inside if s.start >= both.window_start - 1e-6
+                    and s.end <= both.window_end + 1e-6])
+    assert both.measured_mean[0] == pytest.approx((sw.measured_mean[0] + fore) / 2, rel=1e-9)

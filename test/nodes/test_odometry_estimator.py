@@ -7,11 +7,13 @@ import time
 import numpy as np
 import pytest
 
+from aibo_gait_ros.core.forearm_odometry import Forearms
 from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (FRAME_GAP, HindFeet, OdometryEstimator, extrapolate)
 from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
 
-FIELDS = ('measured', 'measured_swing', 'measured_exact', 'requested', 'executed')
+FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'requested',
+          'executed')
 
 
 @pytest.fixture(scope='module')
@@ -41,6 +43,10 @@ def _messages(trial, i, bad: str | None = None):
         js.position = js.position[:-1]
     elif bad == 'unknown':
         js.name = [n.replace('rh_', 'rr_') for n in js.name]
+    elif bad == 'no_front':       # a robot or bag whose joint_states has the hind legs only
+        hind = [k for k, n in enumerate(js.name) if n[:2] in ('lh', 'rh')]
+        js.name = [js.name[k] for k in hind]
+        js.position = [js.position[k] for k in hind]
     elif bad == 'truncated':      # a garbage packet: the frame's CDR bytes cut in the names
         from rclpy.serialization import serialize_message
         js = serialize_message(js)[:60]
@@ -51,15 +57,19 @@ def _messages(trial, i, bad: str | None = None):
     return js, fc, phase_sample_to_msg(trial.phases[i])
 
 
-def _core_steps(trial, skip_positions=(), config=None):
-    """What the core computes on the same frames (positions of ``skip_positions`` frames lost)."""
-    feet = HindFeet(LegKinematics(trial.robot).forward)
-    est = OdometryEstimator(config)
+def _core_steps(trial, skip_positions=(), config=None, no_front=()):
+    """What the core computes on the same frames (positions of ``skip_positions`` frames lost,
+    the front legs' angles of ``no_front`` frames)."""
+    kin = LegKinematics(trial.robot)
+    feet, forearms = HindFeet(kin.forward), Forearms(kin)
+    est = OdometryEstimator(config, forearms)
     ups = []
     for i in range(len(trial.stamps)):
         t = trial.stamps[i]
         if i not in skip_positions:
-            ups += est.add_positions(t, *feet.positions(trial.joint_positions[i]))
+            q = trial.joint_positions[i]
+            front = None if i in no_front else forearms.angles(q)
+            ups += est.add_positions(t, *feet.positions(q), front)
         ups += est.add_contacts(t, trial.paw_contacts[i, 2], trial.paw_contacts[i, 3])
         ups += est.add_phase(trial.phases[i])
     return ups, est
@@ -174,6 +184,29 @@ def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, tri
     assert '12 names but 11 positions' in out
     assert 'rh_rotator, rh_abductor, rh_knee missing' in out and 'rr_' in out
     assert proc.alive()
+
+
+def test_frames_without_the_front_legs_still_measure_the_hind_feet(ros, start_node, trial):
+    """joint_states with the hind joints only (frames 90–94): the frames count for the hind
+    feet, their step's measured_forearm is NaN with a warning, every step equals the core's.
+    The forearms need the hind legs' switches: legs [lf, rf] with forearm on is refused."""
+    proc = start_node('odometry_estimator')
+    h = _Harness(ros)
+    h.wait_connected(proc)
+    holes = set(range(90, 95))
+    expected, _ = _core_steps(trial, no_front=holes)
+    h.play(trial, bad={i: 'no_front' for i in holes})
+    assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
+    assert len(h.steps) == len(expected)
+    for msg, u in zip(h.steps, expected):
+        _assert_same(msg, u.step)
+    assert [bool(np.isnan(u.step.measured_forearm[0])) for u in expected].count(True) == 1
+    assert all(u.step.valid or u.step.reason_code != FRAME_GAP for u in expected)
+    assert 'measured_forearm NaN' in proc.output() and 'lf_rotator' in proc.output()
+    bad = start_node('odometry_estimator', ros_args=['-p', 'legs:=[lf, rf]'], name='front_legs')
+    bad.proc.wait(30.0)
+    assert bad.proc.returncode not in (0, None)
+    assert 'legs must be [lh, rh]' in bad.output(), bad.output()
 
 
 def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_path):
