@@ -21,7 +21,8 @@ from pathlib import Path
 
 from aibo_gait_ros.core.requests import SCENARIOS
 from aibo_gait_ros.core.odometry import ODOMETRY_SOURCES
-from aibo_gait_ros.graph import EXECUTORS, LearnOptions, build_graph, robot_namespaces
+from aibo_gait_ros.graph import (EXECUTORS, FITNESS_ODOMETRY, LearnOptions, build_graph,
+                                 robot_namespaces)
 from aibo_gait_ros.report import read_history, told
 from aibo_gait_ros.supervisor import Supervisor, SupervisorError
 
@@ -54,12 +55,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the robot nodes' rclpy executor: events (rclpy's EventsExecutor) needs "
                         "about half the CPU per sim second of single_threaded (bench graph: 0.78 "
                         "against 1.48 CPU s; default %(default)s)")
-    p.add_argument('--fitness-odometry', default=LearnOptions.fitness_odometry,
-                   choices=list(ODOMETRY_SOURCES),
-                   help="the odometry the fitness is computed from: swing, the paper's "
-                        "swing-compensated hind feet (default); swing_forearm averages their x "
-                        "and y with the front legs' cowling measurement, which ranks gaits "
-                        "better on the simulated ERS-7 but is not the paper's method (README)")
+    p.add_argument('--fitness-odometry', default='', choices=list(ODOMETRY_SOURCES),
+                   help="the odometry the fitness is computed from: swing is the paper's "
+                        "swing-compensated hind feet; swing_forearm averages their x and y with "
+                        "the front legs' cowling measurement, which ranks gaits better on the "
+                        "simulated ERS-7 but is not the paper's method (default: "
+                        + ', '.join(f'{r} {o}' for r, o in FITNESS_ODOMETRY.items()) + ')')
     p.add_argument('--no-ground-truth', action='store_true',
                    help='do not publish ground_truth/odom (learning never uses it)')
     field = p.add_mutually_exclusive_group()
@@ -82,6 +83,7 @@ def _options(args: argparse.Namespace) -> tuple[LearnOptions, Path]:
             raise SystemExit(f'aibo-gait learn: {saved} not found: not a learn results folder')
         data = json.loads(saved.read_text())
         data.update(resume=True, out_dir=str(out))
+        data.setdefault('fitness_odometry', 'swing')    # every run before session 7's option
         if args.evaluations != LearnOptions.evaluations:
             data['evaluations'] = args.evaluations
         return _checked(LearnOptions, data), out

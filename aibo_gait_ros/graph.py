@@ -46,6 +46,15 @@ EXECUTORS = ('single_threaded', 'events')
 #: supervisor starts it anew (nodes/_common.StartGate: Fast DDS shared memory may never deliver
 #: to a process restarted after a kill -9); the gates open in 1–2 s, 5 s on a loaded machine
 GATE_TIMEOUT = 30.0
+#: the learn graph's fitness odometry per robot (``aibo-gait learn --fitness-odometry``). The
+#: simulated ERS-7 walks on its forearms, and its hind paws' swing odometry misranks gaits
+#: (Spearman 0.752 / 0.709 with the true speed over 2 × 100 perturbations); 'swing_forearm'
+#: averages each step's x and y with the front legs' cowling measurement and ranks them at
+#: 0.842 / 0.849 (bench fitness-validity). The default run then learned 1.25× instead of 1.16×
+#: (docs/NOTES-learn.md, session 7). It is not the paper's method, and the forearm's contact
+#: on a real robot's carpet is not measured: ``--fitness-odometry swing`` is the paper's.
+#: Unmeasured robots keep the paper's.
+FITNESS_ODOMETRY = {'ers7': 'swing_forearm', 'ers210': 'swing'}
 
 
 @dataclass(frozen=True)
@@ -73,10 +82,9 @@ class LearnOptions:
     restart_every: int = 4
     #: the robot nodes' rclpy executor: 'single_threaded' or 'events' (EXECUTOR above)
     executor: str = EXECUTOR
-    #: the odometry the fitness is computed from (the assessor's ``odometry``): 'swing', the
-    #: paper's, or another of core.odometry.ODOMETRY_SOURCES ('swing_forearm': with the front
-    #: legs' cowling measurement, docs/NOTES-learn.md)
-    fitness_odometry: str = 'swing'
+    #: the odometry the fitness is computed from (the assessor's ``odometry``), one of
+    #: core.odometry.ODOMETRY_SOURCES; '' is the robot's FITNESS_ODOMETRY below
+    fitness_odometry: str = ''
 
     def __post_init__(self) -> None:
         # the CLI and launch/learn.launch.py both build their options here
@@ -86,6 +94,8 @@ class LearnOptions:
             raise ValueError(f'executor must be one of {EXECUTORS}, got {self.executor!r}')
         if self.evaluations < 1:
             raise ValueError(f'evaluations must be >= 1, got {self.evaluations}')
+        if not self.fitness_odometry:
+            object.__setattr__(self, 'fitness_odometry', FITNESS_ODOMETRY.get(self.robot, 'swing'))
         if self.fitness_odometry not in ODOMETRY_SOURCES:
             raise ValueError(f'fitness_odometry must be one of {ODOMETRY_SOURCES}, '
                              f'got {self.fitness_odometry!r}')

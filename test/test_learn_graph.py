@@ -98,9 +98,12 @@ def test_executor_option_reaches_every_robot_node():
 
 
 def test_fitness_odometry_option_reaches_every_assessor():
-    """--fitness-odometry goes to each robot's fitness_assessor as its ``odometry`` parameter;
-    the default is the paper's swing-compensated odometry."""
-    assert LearnOptions().fitness_odometry == 'swing'
+    """--fitness-odometry goes to each robot's fitness_assessor as its ``odometry`` parameter.
+    Unset, it is the robot's: swing_forearm for the ERS-7 (graph.FITNESS_ODOMETRY, measured
+    there), the paper's swing odometry for the ERS-210."""
+    assert LearnOptions().fitness_odometry == 'swing_forearm'
+    assert LearnOptions(robot='ers210').fitness_odometry == 'swing'
+    assert build_graph(LearnOptions(robot='ers210'))[3].parameters['odometry'] == 'swing'
     for kind in ('swing', 'swing_forearm', 'exact'):
         specs = build_graph(LearnOptions(robots=2, fitness_odometry=kind))
         assessors = [s for s in specs if s.executable == 'fitness_assessor']

@@ -4,7 +4,9 @@ For each run (robot, gait, request, carpet friction) the robot walks ``seconds``
 simulator (field protocol off); the steps after the first ``skip`` s are integrated by four
 odometries — ``exact`` (the exact variant, what ``odom`` publishes, forward fallback on
 invalid steps), ``paper`` (eqs. 1 + 6–8), ``swing`` (eqs. 12 + 6–8) and ``forward`` (the
-executed request) — and compared with the true trunk pose over the same interval:
+executed request) — and, not the paper's, ``exact_forearm`` (the exact variant's x and y
+averaged with the front legs' cowling measurement, core.odometry.step_speeds) — and compared
+with the true trunk pose over the same interval:
 
 * ``distance_error_pct``: |final position error| / true path length × 100;
 * ``heading_error_deg_per_m``: |final yaw error| / true path length (deg/m);
@@ -41,7 +43,7 @@ from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
-VARIANTS = ('exact', 'paper', 'swing', 'forward')
+VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm')
 CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal')
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)

@@ -42,7 +42,8 @@ def stream(seconds: float, *, gait='g1', t0_frame=0, slow=(None, None), fall_at=
             m = np.array([0.2 + 0.01 * ((k - 1) % 5), 0.01, 0.02])
             pending.append((i + result_delay, StepResult(gait, k - 1, start, t, t - start, True, '', m * 1.1,
                                               m, m * 1.05, REQ.copy(), REQ * 0.9,
-                                              np.array([0.5, 0.5]))))
+                                              np.array([0.5, 0.5]),
+                                              np.array([m[0] * 1.2, -m[1], math.nan]))))
         while pending and pending[0][0] <= i:
             ev.append(('step', pending.pop(0)[1]))
     return ev
@@ -162,6 +163,26 @@ def test_report_matches_the_core(ros, start_node):
     ev = stream(6.0)
     want = core(ev)
     assert len(want) == 1 and want[0].status == 'ok' and want[0].steps_assessed >= 4
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
+    ros.spin_for(0.3)
+    assert len(d.reports) == 1
+    _same(d.reports[0], want[0])
+
+
+def test_swing_forearm_parameter_reports_the_cores_choice(ros, start_node):
+    """``odometry:=swing_forearm``: the report is the core's with that choice, field by
+    field, and not the swing report (the forearms read 1.2× the swing x here, so the measured
+    mean is 1.1× and the error smaller)."""
+    proc = start_node('fitness_assessor', ros_args=['-p', 'odometry:=swing_forearm'])
+    d = Driver(ros)
+    d.connect(proc)
+    ev = stream(6.0)
+    want = core(ev, FitnessConfig(odometry='swing_forearm'))
+    swing = core(ev)
+    assert want[0].status == 'ok'
+    assert want[0].measured_mean[0] == pytest.approx(1.1 * swing[0].measured_mean[0])
+    assert want[0].error < swing[0].error
     d.play(ev)
     assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
     ros.spin_for(0.3)
