@@ -29,8 +29,8 @@ import numpy as np
 
 from aibo_gait_ros.core.engine import WalkingEngine, kinematic_top_speed
 from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
-from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.forearm_odometry import Forearms
+from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (HindFeet, JointFrame, OdometryConfig,
                                          OdometryEstimator, OdomState, PhaseSample, StepResult)
 from aibo_gait_ros.core.robot import FRAME_DT, LEGS, RobotConfig, load_robot
@@ -99,8 +99,8 @@ def run_trial(robot: str | RobotConfig, gait: GaitSet, *, seconds: float = 5.0,
 
     ``request`` is constant or a function of time (s); default "as fast as possible".
     ``sim_options`` a :class:`SimOptions` (default: noise per ``noise``, field protocol on).
-    ``fitness_odometry`` names one assessor per odometry choice (core.odometry.ODOMETRY_SOURCES), all
-    with ``fitness`` settings otherwise. If an assessor has not reported at ``seconds``, the
+    ``fitness_odometry`` names one assessor per odometry choice (core.odometry.
+    ODOMETRY_SOURCES), all with ``fitness`` settings otherwise. If an assessor has not reported at ``seconds``, the
     run goes on for at most ``until_reported`` s more (its window needs its last steps).
     ``statistics_from`` (s): the simulator's contact/slip statistics restart then.
     ``pose_jitter`` (rad): the robot starts in the gait's first pose plus a uniform

@@ -431,6 +431,8 @@ def step_speeds(step: StepResult, source: str) -> np.ndarray:
     out = np.array(m, dtype=float)
     out[:2] = 0.5 * (out[:2] + np.asarray(step.measured_forearm, dtype=float)[:2])
     return out
+
+
 _INVALID_POLICIES = ('forward', 'hold')
 _HEADING_SOURCES = ('measured', 'executed', 'blend')
 _STANCE_VELOCITIES = ('slope', 'displacement')
