@@ -1,7 +1,8 @@
 """The ``aibo-gait`` command: the main job, single-gait evaluation, reports, benchmarks.
 
 Every subcommand keeps DDS discovery on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=
-LOCALHOST``) and picks a per-run ``ROS_DOMAIN_ID`` unless the user set them.
+LOCALHOST``), picks a per-run ``ROS_DOMAIN_ID`` and moves Fast DDS's data over UDP on loopback
+(``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``) unless the user set them.
 """
 from __future__ import annotations
 
@@ -31,13 +32,18 @@ SUBCOMMANDS: dict[str, tuple[str, str, int]] = {
 
 
 def ensure_local_dds(env: dict[str, str] | None = None) -> dict[str, str]:
-    """Set loopback-only discovery and a per-run domain id unless already chosen.
+    """Set loopback-only discovery, a per-run domain id and UDP transport unless already chosen.
 
     Mutates and returns ``env`` (default: ``os.environ``). Also points the ament index at
     this interpreter's prefix when nothing else does, so ``ros2 run``-style lookups work.
     """
     env = os.environ if env is None else env
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    # UDP on loopback instead of Fast DDS's shared memory: the learn graph ran at 1.90x / 2.13x
+    # real time against 1.45x / 1.82x, alternated, with 14 % less CPU per sim second
+    # (docs/NOTES-learn.md, session 7), and a process restarted after kill -9 cannot be left
+    # matched but deaf on a stale shared-memory port (eProsima/Fast-DDS #5053).
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     if 'ROS_DOMAIN_ID' not in env:
         env['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
     if not env.get('AMENT_PREFIX_PATH'):

@@ -7,6 +7,8 @@ import pytest
 
 # Before any rclpy import in this process: loopback-only discovery.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+# the transport of `aibo-gait` (cli.ensure_local_dds): UDP on loopback, not shared memory
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 import harness  # noqa: E402  (test/ is on pythonpath, setup.cfg)
 

@@ -78,3 +78,16 @@ def test_learn_refuses_a_negative_restart_every_before_starting_anything(tmp_pat
     err = [li for li in r.stderr.splitlines() if li.strip()]
     assert err == ['aibo-gait learn: restart_every must be >= 0 (0 = never), got -1']
     assert not out.exists()
+
+
+def test_local_dds_defaults_keep_what_the_user_chose():
+    """ensure_local_dds: loopback discovery, a domain id and UDP transport on an empty
+    environment; each one the user set is left alone."""
+    from aibo_gait_ros.cli import ensure_local_dds
+    env = ensure_local_dds({})
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert env['FASTDDS_BUILTIN_TRANSPORTS'] == 'UDPv4'
+    assert 0 < int(env['ROS_DOMAIN_ID']) <= 100
+    mine = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'SHM',
+            'ROS_DOMAIN_ID': '7'}
+    assert {k: ensure_local_dds(dict(mine))[k] for k in mine} == mine
