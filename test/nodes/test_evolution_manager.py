@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import pytest
 
 from aibo_gait_ros.core.manager import build_optimizer, parse_gait_id
 from aibo_gait_ros.core.paths import config_dir

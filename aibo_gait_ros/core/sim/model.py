@@ -21,9 +21,7 @@ from xml.sax.saxutils import quoteattr
 
 import mujoco
 import numpy as np
-import yaml
 
-from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import JOINTS, LEGS, RobotConfig, is_front, is_left, leg_mirror
 
 FLOOR_HALF_SIZE = (4.0, 3.0)   # m, visual only (a MuJoCo plane collides everywhere)
