@@ -28,3 +28,36 @@ def test_events_executor_node_stops_cleanly_on_sigint(start_node, tmp_path, exe)
     time.sleep(0.5)
     assert proc.alive(), proc.output()
     assert proc.stop() == 0, proc.output()
+
+
+_CONSTRUCTOR_CUT = '''
+import sys, rclpy
+from rclpy.node import Node
+from std_msgs.msg import Bool
+from aibo_gait_ros.nodes._common import run_node
+
+class Cut(Node):
+    """Its constructor publishes after the context went down, as Ctrl-C does mid-way."""
+    def __init__(self):
+        super().__init__('constructor_cut')
+        pub = self.create_publisher(Bool, 'cut', 1)
+        rclpy.shutdown()          # what rclpy's SIGINT handler does
+        pub.publish(Bool(data=True))
+
+sys.exit(run_node(Cut))
+'''
+
+
+def test_ctrl_c_inside_a_constructor_is_a_clean_shutdown(domain_id, tmp_path):
+    """A node whose constructor publishes after Ctrl-C shut the context down (the evolution
+    manager's first status, once in the suite: "publisher's context is invalid") exits 0
+    without a traceback: run_node takes the RCLError of a shut context for the shutdown."""
+    import subprocess
+    import sys
+
+    import harness
+    r = subprocess.run([sys.executable, '-c', _CONSTRUCTOR_CUT], env=harness.ros_env(domain_id),
+                       capture_output=True, text=True, timeout=60,
+                       cwd=tmp_path)      # the installed package, not the checkout's sources
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'Traceback' not in r.stderr
