@@ -77,7 +77,7 @@ class Forearms:
         a = np.asarray(angles, dtype=float)
         if a.shape != (len(JOINT_NAMES),):
             raise OdometryError(f'angles must be ({len(JOINT_NAMES)},), got {a.shape}')
-        return np.stack([a[_first(leg):_first(leg) + 3] for leg in FRONT_LEGS])
+        return _front_angles(a)
 
     def speed(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
               hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]
@@ -106,8 +106,10 @@ class Forearms:
         return moved / time if time > 0.0 else np.full(2, math.nan)
 
 
-def _first(leg: str) -> int:
-    return JOINT_NAMES.index(f'{leg}_{JOINTS[0]}')
+def _front_angles(joints: np.ndarray) -> np.ndarray:
+    """(..., 2, 3) front-leg angles (FRONT_LEGS order) of (..., 12) angles in JOINT_NAMES order."""
+    first = [JOINT_NAMES.index(f'{leg}_{JOINTS[0]}') for leg in FRONT_LEGS]
+    return np.stack([joints[..., i:i + 3] for i in first], axis=-2)
 
 
 def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
@@ -121,5 +123,5 @@ def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
     if q.shape != (len(t), len(JOINT_NAMES)) or g.shape != (len(t), len(LEGS)):
         raise ValueError(f'joints must be ({len(t)}, {len(JOINT_NAMES)}) and paws '
                          f'({len(t)}, {len(LEGS)}), got {q.shape} and {g.shape}')
-    front = np.stack([q[:, _first(leg):_first(leg) + 3] for leg in FRONT_LEGS], axis=1)
-    return Forearms(kinematics).speed(t, front, g[:, LEGS.index('lh')], g[:, LEGS.index('rh')])
+    return Forearms(kinematics).speed(t, _front_angles(q), g[:, LEGS.index('lh')],
+                                      g[:, LEGS.index('rh')])

@@ -412,7 +412,6 @@ class StepUpdate:
 _SEGMENTATIONS = ('phase', 'contact')
 #: the odometry choices: the hind feet's speeds, and those averaged with the forearms' (x, y)
 ODOMETRY_SOURCES = ('exact', 'swing', 'paper', 'swing_forearm', 'exact_forearm')
-_SOURCES = ODOMETRY_SOURCES
 
 
 def step_speeds(step: StepResult, source: str) -> np.ndarray:
@@ -513,8 +512,8 @@ class OdometryConfig:
             raise OdometryError(f'segmentation must be one of {_SEGMENTATIONS}')
         if self.stance_velocity not in _STANCE_VELOCITIES:
             raise OdometryError(f'stance_velocity must be one of {_STANCE_VELOCITIES}')
-        if self.odom_source not in _SOURCES:
-            raise OdometryError(f'odom_source must be one of {_SOURCES}')
+        if self.odom_source not in ODOMETRY_SOURCES:
+            raise OdometryError(f'odom_source must be one of {ODOMETRY_SOURCES}')
         if self.invalid_policy not in _INVALID_POLICIES:
             raise OdometryError(f'invalid_policy must be one of {_INVALID_POLICIES}')
         if self.reference_foot not in ('left', 'right'):
@@ -918,8 +917,9 @@ class OdometryEstimator:
         if i0 is not None and i1 is not None and i1 > i0 and not reason.startswith(FRAME_GAP):
             sel = idx[i0:i1 + 1]
             lo_i, hi_i = idx[0], idx[-1] + 1
-            cl_w = debounce_contacts(np.array(self._cl[lo_i:hi_i]), cfg.debounce_frames)
-            cr_w = debounce_contacts(np.array(self._cr[lo_i:hi_i]), cfg.debounce_frames)
+            raw_lw, raw_rw = np.array(self._cl[lo_i:hi_i]), np.array(self._cr[lo_i:hi_i])
+            cl_w = debounce_contacts(raw_lw, cfg.debounce_frames)
+            cr_w = debounce_contacts(raw_rw, cfg.debounce_frames)
             off = sel[0] - lo_i
             n = len(sel)
             cl, cr = cl_w[off:off + n], cr_w[off:off + n]
@@ -943,14 +943,13 @@ class OdometryEstimator:
                 stance_stats(ts, pr, stance_runs(cr, cfg.min_stance_frames,
                                                  cfg.stance_trim_frames)),
                 cfg.stance_velocity)
-            fronts = [self._front[i] for i in sel]
-            if self._forearms is not None and all(f is not None for f in fronts):
+            fronts = [self._front[i] for i in sel] if self._forearms is not None else [None]
+            if all(f is not None for f in fronts):
                 # gated by the raw switches: with the debounced ones (2 frames) the ERS-7 start
                 # gait's steps read 0.20 m/s instead of 0.25, against a true 0.29
-                raw_l = np.array([self._cl[i] for i in sel])
-                raw_r = np.array([self._cr[i] for i in sel])
-                forearm = np.array([*self._forearms.speed(ts, np.array(fronts), raw_l, raw_r),
-                                    math.nan])
+                forearm = np.array([*self._forearms.speed(ts, np.array(fronts),
+                                                          raw_lw[off:off + n],
+                                                          raw_rw[off:off + n]), math.nan])
             worst = max(sl.switches, sr.switches)
             if not reason and worst > cfg.max_contact_switches:
                 side = 'left' if sl.switches >= sr.switches else 'right'
