@@ -1,4 +1,5 @@
-"""aibo-gait calibrate-odometry [--robot R] [--gait FILE] [--seeds 1 2 3] [--out FILE]
+"""aibo-gait calibrate-odometry [--robot R] [--gait FILE] [--seeds 1 2 3] [--odom-source S]
+[--cross] [--out FILE]
 
 Calibrates the odometry estimator's ``odom`` for one gait on the simulator: walks the gait
 forward, sideways and turning (core.odometry_calibration.MOTIONS, 8 s each, sensor noise on)
@@ -28,6 +29,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "the executed one corrected by the feet's low-passed disagreement "
                         "(blend, default: on the simulated ERS-7 it halves the straight-walk "
                         "error of 'measured' and turns as well; docs/NOTES-odometry-fitness.md)")
+    p.add_argument('--odom-source', default='exact', choices=['exact', 'rigid'],
+                   help="the odometry to calibrate: the hind feet's exact variant (default) or "
+                        "the rigid fit over the hind paws and the forearm contacts (ERS-7)")
+    p.add_argument('--cross', action='store_true',
+                   help='also fit the cross terms y from x, x from y, theta from y (a gait that '
+                        'crabs or turns while walking sideways; with --odom-source rigid the '
+                        'best on the simulated ERS-7, docs/NOTES-odometry-fitness.md)')
     p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
     p.add_argument('--out', type=Path, default=None,
                    help='calibration file (default: odometry_<gait>.yaml in the cwd)')
@@ -47,8 +55,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         gait = load_gait(args.gait or default_gait(args.robot))
         trials = calibration_walks(args.robot, gait, seeds=args.seeds, seconds=args.seconds)
-        samples = merge_samples(step_samples(t) for t in trials)
+        samples = merge_samples(step_samples(t, odom_source=args.odom_source)
+                                for t in trials)
         cal = fit_calibration(samples, robot=args.robot, gait=gait.gait_id,
+                              odom_source=args.odom_source, cross=args.cross,
                               heading_source=args.heading_source,
                               truth=f'simulator ground truth, {len(MOTIONS)} walks of '
                                     f'{args.seconds:g} s on seeds '
@@ -62,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     std = [math.sqrt(v) for v in cal.twist_variance]
     print(f'{gait.gait_id} on {args.robot}: {cal.steps} steps; gains x {cal.scale[0]:.3f} '
           f'y {cal.scale[1]:.3f} theta {cal.scale[2]:.3f}, executed theta '
-          f'{cal.executed_turn_gain:.3f} (heading {cal.heading_source}); '
+          f'{cal.executed_turn_gain:.3f} (heading {cal.heading_source}); cross terms '
+          f'{" ".join(f"{v:+.3f}" for v in cal.cross)} ({args.odom_source}); '
           f'step noise {std[0]:.3f} m/s, {std[1]:.3f} m/s, {std[2]:.3f} rad/s')
     print(f'held-out seed {held}, distance error % of path (uncalibrated -> calibrated):')
     for motion, trial in zip(MOTIONS, checks):
@@ -70,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         if r.get('steps', 0) == 0:
             continue
         print(f'  request {motion[0]:+.2f}x {motion[1]:+.2f}y {motion[2]:+.1f}rad/s: '
-              f'{r["exact"]["distance_error_pct"]:5.1f} -> '
+              f'{r[args.odom_source]["distance_error_pct"]:5.1f} -> '
               f'{r["calibrated"]["distance_error_pct"]:5.1f}')
     print(f'wrote {out}')
     return 0

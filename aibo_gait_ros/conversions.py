@@ -341,6 +341,7 @@ def step_result_to_msg(step):
     m.measured_swing = array_to_twist(step.measured_swing)
     m.measured_exact = array_to_twist(step.measured_exact)
     m.measured_forearm = array_to_twist(step.measured_forearm)
+    m.measured_rigid = array_to_twist(step.measured_rigid)
     m.requested = array_to_twist(step.requested)
     m.executed = array_to_twist(step.executed)
     m.contact_fraction = [float(v) for v in step.contact_fraction]
@@ -358,6 +359,7 @@ def msg_to_step_result(msg):
                       measured_swing=twist_to_array(msg.measured_swing),
                       measured_exact=twist_to_array(msg.measured_exact),
                       measured_forearm=twist_to_array(msg.measured_forearm),
+                      measured_rigid=twist_to_array(msg.measured_rigid),
                       requested=twist_to_array(msg.requested),
                       executed=twist_to_array(msg.executed),
                       contact_fraction=np.array(msg.contact_fraction, dtype=float))

@@ -18,6 +18,10 @@ geometry_msgs/Twist measured_exact
 # gated by its diagonal hind paw's switch (core/forearm_odometry.py); angular.z NaN. NaN where
 # the front legs' angles are missing.
 geometry_msgs/Twist measured_forearm
+# Not the paper's: the rigid-body motion that best explains both hind stance paws and the
+# forearm contacts together (core.odometry.rigid_motion over four points); NaN where the front
+# legs' angles are missing. The odometry choice `rigid`.
+geometry_msgs/Twist measured_rigid
 # The request as asked, averaged over the step's frames.
 geometry_msgs/Twist requested
 # The request after the engine's limits, averaged likewise (forward odometry).

@@ -45,6 +45,7 @@ def sample(name: str) -> Any:
         _twist(o.measured_swing, 0.27, 0.015, -0.025)
         _twist(o.measured_exact, 0.3, 0.02, -0.03)
         _twist(o.measured_forearm, 0.29, 0.005, 0.0)
+        _twist(o.measured_rigid, 0.295, 0.012, -0.004)
         _twist(o.requested, 0.6, 0.0, 0.0)
         _twist(o.executed, 0.32, 0.0, 0.0)
         o.contact_fraction = [0.41, 0.38]

@@ -5,8 +5,9 @@ simulator (field protocol off); the steps after the first ``skip`` s are integra
 odometries — ``exact`` (the exact variant, what ``odom`` publishes, forward fallback on
 invalid steps), ``paper`` (eqs. 1 + 6–8), ``swing`` (eqs. 12 + 6–8) and ``forward`` (the
 executed request) — and, not the paper's, ``exact_forearm`` (the exact variant's x and y
-averaged with the front legs' cowling measurement, core.odometry.step_speeds) — and compared
-with the true trunk pose over the same interval:
+averaged with the front legs' cowling measurement, core.odometry.step_speeds) and ``rigid``
+(the rigid-body fit over the hind stance paws and the forearm contacts together,
+``StepResult.measured_rigid``) — and compared with the true trunk pose over the same interval:
 
 * ``distance_error_pct``: |final position error| / true path length × 100;
 * ``heading_error_deg_per_m``: |final yaw error| / true path length (deg/m);
@@ -21,7 +22,8 @@ truth) is fitted on walks with seeds 101–103 — never an evaluated seed — a
 applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_blend``
 (the same gains, odom's ``heading_source: blend``: the executed turn rate plus the feet's
 low-passed disagreement with it) and, so the comparison stays fair, ``forward_cal`` (the
-executed request with gains fitted the same way). The slippery runs use the normal carpet's
+executed request with gains fitted the same way), and ``rigid_cal`` (the rigid fit with gains
+and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y). The slippery runs use the normal carpet's
 calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
@@ -43,8 +45,8 @@ from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
-VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm')
-CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal')
+VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm', 'rigid')
+CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal')
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)
 RUNS = (
@@ -81,11 +83,14 @@ def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: fl
     samples = merge_samples(step_samples(t, skip=skip) for t in trials)
     truth = f'simulator ground truth, seeds {" ".join(map(str, seeds))}'
     fwd = dict(samples, measured=samples['executed'])
+    rigid = merge_samples(step_samples(t, odom_source='rigid', skip=skip) for t in trials)
     return {
         'exact_cal': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth),
         'exact_blend': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
                                        heading_source='blend'),
         'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth),
+        'rigid_cal': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
+                                     odom_source='rigid', cross=True),
     }
 
 
@@ -198,6 +203,7 @@ def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
                                       skip=skip, cals=cals, pose_jitter=pose_jitter)
                               for sd in seeds])
         r['calibration'] = {k: {'scale': list(c.scale),
+                                'cross': list(c.cross),
                                 'executed_turn_gain': c.executed_turn_gain,
                                 'heading_source': c.heading_source,
                                 'twist_std': [math.sqrt(v) for v in c.twist_variance],
@@ -206,7 +212,7 @@ def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
         metric_key = 'heading_error_pct' if kind == 'turning' else 'distance_error_pct'
         r['goal_pct'] = GOALS[kind]
         r['goal_metric'] = metric_key + ' (mean over seeds)'
-        for v in ('exact',) + CALIBRATED:
+        for v in ('exact', 'rigid') + CALIBRATED:
             if v in r:
                 m = r[v].get(metric_key)
                 r[v]['goal_met'] = bool(m is not None and m <= GOALS[kind])
@@ -238,7 +244,7 @@ def summary(result: dict[str, Any]) -> str:
         lines.append(f'{name:28s} {r["kind"]:9s} ' + ' '.join(f'{c:>17s}' for c in cells)
                      + f'  goal {"met" if r["goal_met"] else "MISSED"}'
                      + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
-                               for v in ('exact_cal', 'exact_blend') if v in r))
+                               for v in ('exact_cal', 'exact_blend', 'rigid_cal') if v in r))
     lines.append(f'mean over seeds {result["seeds"]}'
                  + (f'; calibrated variants fitted on seeds {result["calibration_seeds"]}'
                     if result.get('calibration_seeds') else ''))

@@ -39,6 +39,7 @@ import numpy as np
 
 from aibo_gait_ros.core.errors import OdometryError
 from aibo_gait_ros.core.kinematics import LegKinematics
+from aibo_gait_ros.core.odometry import trimmed_mean
 from aibo_gait_ros.core.robot import JOINT_NAMES, JOINTS, LEGS
 
 __all__ = ['DIAGONAL', 'FRONT_LEGS', 'Forearms', 'forearm_speed']
@@ -104,6 +105,42 @@ class Forearms:
                 moved -= (kin.forward(leg, b, c) - kin.forward(leg, a, c))[:2]
                 time += dt
         return moved / time if time > 0.0 else np.full(2, math.nan)
+
+
+    def contacts(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
+                 hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool],
+                 trim: float = 0.2) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """Each front leg's contact over frames (T,), for a rigid fit with the hind paws
+        (core.odometry.rigid_motion): the body-frame velocity (2,) of its cowling point (held
+        fixed in the lower leg over each frame pair, as in :meth:`speed`) as the
+        ``trimmed_mean`` over the pairs gated by the diagonal hind switch, the point's
+        time-mean position (2,) and the pairs' time (s; 0 and NaN without a pair)."""
+        t = np.asarray(stamps, dtype=float)
+        q = np.asarray(front, dtype=float)
+        hind = {'lh': np.asarray(hind_left, dtype=bool), 'rh': np.asarray(hind_right, dtype=bool)}
+        if q.shape != (len(t), 2, 3) or any(h.shape != t.shape for h in hind.values()):
+            raise ValueError(f'front must be ({len(t)}, 2, 3) and the switches ({len(t)},), '
+                             f'got {q.shape}, {hind["lh"].shape}, {hind["rh"].shape}')
+        kin = self._kin
+        out = []
+        for k, leg in enumerate(FRONT_LEGS):
+            g = hind[DIAGONAL[leg]]
+            vel, mid, time = [], np.zeros(2), 0.0
+            for i in np.flatnonzero(g[:-1] & g[1:]):
+                dt = t[i + 1] - t[i]
+                if not dt > 0.0:
+                    continue
+                a, b = q[i, k], q[i + 1, k]
+                c = kin.cowling_point(leg, kin.lower_leg_inclination(leg, a))
+                pa, pb = kin.forward(leg, a, c)[:2], kin.forward(leg, b, c)[:2]
+                vel.append((pb - pa) / dt)
+                mid += 0.5 * (pa + pb) * dt
+                time += dt
+            if time > 0.0:
+                out.append((trimmed_mean(vel, trim), mid / time, time))
+            else:
+                out.append((np.full(2, math.nan), np.full(2, math.nan), 0.0))
+        return out
 
 
 def _front_angles(joints: np.ndarray) -> np.ndarray:

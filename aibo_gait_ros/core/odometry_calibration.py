@@ -51,6 +51,8 @@ class OdometryCalibration:
     odom_source: str = 'exact'
     heading_source: str = 'measured'
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    #: cross terms (x from y, y from x, θ from y), OdometryConfig.cross; zero unless fitted
+    cross: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: gain on the executed turn rate (heading_source 'executed' and 'blend')
     executed_turn_gain: float = 1.0
     #: variance of the calibrated step twist's error, per axis: (m/s)², (m/s)², (rad/s)²
@@ -65,7 +67,7 @@ class OdometryCalibration:
         base = config or OdometryConfig()
         return dataclasses.replace(base, odom_source=self.odom_source,
                                    heading_source=self.heading_source, scale=self.scale,
-                                   executed_turn_gain=self.executed_turn_gain,
+                                   cross=self.cross, executed_turn_gain=self.executed_turn_gain,
                                    twist_variance=self.twist_variance)
 
 
@@ -119,22 +121,53 @@ def _gain(m: np.ndarray, t: np.ndarray, w: np.ndarray, axis: str, min_signal: fl
     return g
 
 
+#: the regressor of each axis's cross term (OdometryConfig.cross): x from y, y from x, θ from y
+CROSS_FROM = (1, 0, 1)
+CROSS_KEYS = ('x_from_y', 'y_from_x', 'theta_from_y')
+
+
+def _gain_cross(m: np.ndarray, t: np.ndarray, w: np.ndarray, k: int, min_signal: float
+                ) -> tuple[float, float]:
+    """Weighted least squares t_k ≈ g·m_k + c·m_j (j = CROSS_FROM[k]), through the origin."""
+    j = CROSS_FROM[k]
+    X = np.stack([m[:, k], m[:, j]], axis=1) * np.sqrt(w)[:, None]
+    if float(np.sum(w * m[:, j] ** 2)) <= min_signal or np.linalg.cond(X) > 1e6:
+        return _gain(m[:, k], t[:, k], w, AXES[k], min_signal), 0.0
+    (g, c), *_ = np.linalg.lstsq(X, t[:, k] * np.sqrt(w), rcond=None)
+    if not (math.isfinite(g) and 0.0 < g < 10.0 and math.isfinite(c) and abs(c) < 10.0):
+        raise OdometryError(f'calibration of {AXES[k]} gives gain {g:.3g} and cross term '
+                            f'{c:.3g}: the measured speeds do not follow the truth')
+    return float(g), float(c)
+
+
 def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
                     odom_source: str = 'exact', heading_source: str = 'measured',
                     truth: str = '', min_signal: float = 1e-4,
-                    heading_blend: float = OdometryConfig.heading_blend) -> OdometryCalibration:
+                    heading_blend: float = OdometryConfig.heading_blend,
+                    cross: bool = False) -> OdometryCalibration:
     """Per-axis gains g = Σ w·m·t / Σ w·m² (weights w = step durations) of the measured x, y,
     θ and of the executed θ, and the residual variance Σ w·(t − ω̂)² / Σ w of each axis of the
     calibrated odom twist, its θ as ``heading_source`` makes it (for 'blend' the filter runs
     over each walk's steps in order). An axis the walks hardly moved along (Σ w·m² below
-    ``min_signal``) keeps gain 1. At least 3 steps are needed."""
+    ``min_signal``) keeps gain 1. At least 3 steps are needed.
+
+    ``cross``: each axis also gets one cross term (OdometryConfig.cross: x from y, y from x,
+    θ from y), fitted jointly with its gain. θ from x is left out on purpose: a full 3×3
+    matrix fitted the training walks' spurious rotations and doubled the held-out forward
+    error (docs/NOTES-odometry-fitness.md, "Calibration")."""
     m, t, w = samples['measured'], samples['truth'], samples['duration']
     if len(w) < 3:
         raise OdometryError(f'calibration needs at least 3 valid steps, got {len(w)}')
-    gains = tuple(_gain(m[:, k], t[:, k], w, AXES[k], min_signal) for k in range(3))
+    if cross:
+        fitted = [_gain_cross(m, t, w, k, min_signal) for k in range(3)]
+        gains = tuple(g for g, _ in fitted)
+        terms = tuple(c for _, c in fitted)
+    else:
+        gains = tuple(_gain(m[:, k], t[:, k], w, AXES[k], min_signal) for k in range(3))
+        terms = (0.0, 0.0, 0.0)
     g_exec = _gain(samples['executed'][:, 2], t[:, 2], w, 'the executed theta', min_signal)
     cal = OdometryCalibration(robot=robot, gait=gait, odom_source=odom_source,
-                              heading_source=heading_source, scale=gains,
+                              heading_source=heading_source, scale=gains, cross=terms,
                               executed_turn_gain=g_exec, steps=int(len(w)), truth=truth)
     cfg = dataclasses.replace(cal.apply(), heading_blend=heading_blend)
     walk = samples.get('walk', np.zeros(len(w)))
@@ -170,7 +203,8 @@ def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: f
 
 def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
               seconds: float = 8.0, odom_source: str = 'exact',
-              heading_source: str = 'measured', skip: float = 1.0) -> OdometryCalibration:
+              heading_source: str = 'measured', skip: float = 1.0,
+              cross: bool = False) -> OdometryCalibration:
     """Calibrate ``gait`` (a GaitSet) on the simulated ``robot`` from :func:`calibration_walks`
     on ``seeds`` against the simulator's ground truth."""
     trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds)
@@ -178,7 +212,7 @@ def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
                             for tr in trials)
     return fit_calibration(samples, robot=robot, gait=getattr(gait, 'gait_id', str(gait)),
                            odom_source=odom_source, heading_source=heading_source,
-                           truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
+                           cross=cross, truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
                                  f'on seeds {" ".join(str(s) for s in seeds)}')
 
 
@@ -189,12 +223,14 @@ def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
     data = {'robot': cal.robot, 'gait': cal.gait, 'odom_source': cal.odom_source,
             'heading_source': cal.heading_source,
             'scale': {a: float(v) for a, v in zip(AXES, cal.scale)},
+            'cross': {k: float(v) for k, v in zip(CROSS_KEYS, cal.cross)},
             'executed_turn_gain': float(cal.executed_turn_gain),
             'twist_variance': {a: float(v) for a, v in zip(AXES, cal.twist_variance)},
             'steps': cal.steps, 'truth': cal.truth}
     header = ('# Odometry calibration of one gait (aibo-gait calibrate-odometry).\n'
               '# scale: gains on the odom twist (1 = uncalibrated), executed_turn_gain: on the\n'
-              '# executed turn rate (heading_source executed/blend); twist_variance: (m/s)^2,\n'
+              '# executed turn rate (heading_source executed/blend); cross: x += x_from_y * y,\n'
+              '# y += y_from_x * x, theta += theta_from_y * y; twist_variance: (m/s)^2,\n'
               '# (m/s)^2, (rad/s)^2 of a calibrated step. Load with the odometry_estimator\n'
               '# parameter calibration_file.\n')
     path.write_text(header + yaml.safe_dump(data, sort_keys=False))
@@ -232,8 +268,15 @@ def load_calibration(path: str | Path) -> OdometryCalibration:
             raise OdometryError(f'{path}: {key} must be three positive numbers, got {v}')
         return out  # type: ignore[return-value]
 
+    cross = data.get('cross') or {}
+    try:
+        terms = tuple(float(cross.get(k, 0.0)) for k in CROSS_KEYS)
+    except (AttributeError, TypeError, ValueError):
+        raise OdometryError(f'{path}: cross must have {", ".join(CROSS_KEYS)} numbers') from None
+    if not all(math.isfinite(v) for v in terms):
+        raise OdometryError(f'{path}: cross must be finite numbers, got {cross}')
     cal = OdometryCalibration(
-        robot=str(data.get('robot', '')), gait=str(data.get('gait', '')),
+        robot=str(data.get('robot', '')), gait=str(data.get('gait', '')), cross=terms,
         odom_source=str(data.get('odom_source', 'exact')),
         heading_source=str(data.get('heading_source', 'measured')),
         scale=triple('scale', (1.0, 1.0, 1.0)),

@@ -61,7 +61,10 @@ class OdometryEstimatorNode(Node):
         max_gap_frames (float, 1.5): a gap between frames longer than this marks ``frame_gap``.
         radius (float, 0.0): r of eqs. (6)–(8), m; 0: the hind feet's mean lateral distance.
         odom_source (str, 'exact'): the speeds that move ``odom``: exact, swing, paper, or
-            swing_forearm / exact_forearm (x, y averaged with ``measured_forearm``).
+            swing_forearm / exact_forearm (x, y averaged with ``measured_forearm``), or rigid
+            (``measured_rigid``: the rigid fit over the hind paws and the forearm contacts;
+            with a calibration that has cross terms, the best on the simulated ERS-7, see
+            docs/NOTES-odometry-fitness.md).
         forearm (bool, true): also measure the body's speed from the front legs' angles
             (``StepOdometry.measured_forearm``, core/forearm_odometry.py; needs ``legs`` lh, rh,
             whose switches gate the diagonal forearms). A frame without the front joints' angles
@@ -69,6 +72,10 @@ class OdometryEstimatorNode(Node):
         invalid_policy (str, 'forward'): an invalid step moves ``odom`` by the executed
             request (``forward``, with 10× the noise) or not at all (``hold``).
         scale (float[3], [1, 1, 1]): calibration gains on ``odom``'s (x, y, θ) twist.
+        cross (float[3], [0, 0, 0]): calibration cross terms on the same twist: x += c₀·y,
+            y += c₁·x, θ += c₂·y (a gait that crabs, or turns while walking sideways).
+        rigid_trim (float, 0.2): ``measured_rigid`` averages each contact's per-frame
+            velocities without this fraction at both ends.
         heading_source (str, 'measured'): ``odom``'s turn rate from the hind feet
             (``measured``), from the executed request (``executed``), or the executed one
             corrected by the feet's low-passed disagreement (``blend``; core OdometryConfig).
@@ -133,6 +140,8 @@ class OdometryEstimatorNode(Node):
             odom_source=p('odom_source', d.odom_source).value,
             invalid_policy=p('invalid_policy', d.invalid_policy).value,
             scale=tuple(float(v) for v in p('scale', list(d.scale)).value),
+            cross=tuple(float(v) for v in p('cross', list(d.cross)).value),
+            rigid_trim=float(p('rigid_trim', d.rigid_trim).value),
             heading_source=p('heading_source', d.heading_source).value)
         calibration = p('calibration_file', '').value
         if calibration:
@@ -140,7 +149,8 @@ class OdometryEstimatorNode(Node):
             self._config = cal.apply(self._config)
             self.get_logger().info(
                 f'calibration {calibration}: {cal.gait} on {cal.robot or "?"}, gains '
-                f'{", ".join(f"{v:.3f}" for v in cal.scale)}, heading {cal.heading_source}')
+                f'{", ".join(f"{v:.3f}" for v in cal.scale)}, cross '
+                f'{", ".join(f"{v:.3f}" for v in cal.cross)}, heading {cal.heading_source}')
         self._odom_rate = float(p('odom_rate', 0.0).value)
         if self._odom_rate < 0:
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')

@@ -139,6 +139,25 @@ def test_the_estimator_puts_the_forearms_into_every_step(kin):
         np.testing.assert_array_equal(step_speeds(st, 'swing'), st.measured_swing)
 
 
+def test_the_rigid_fit_over_hind_paws_and_forearms_reads_the_trot(kin):
+    """The same pinned trot: no contact slides, so the rigid fit over the two hind stance
+    paws and the two forearm contacts reads (0.25, 0, 0) m/s — within 2 % in x, 5 mm/s in y
+    and 0.02 rad/s in θ (the pinned forearm's own reading above is within 2 %); the ``rigid``
+    choice is it. Each forearm contact lies ahead of the hips (x > 0.05 m) on its own side."""
+    stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
+    samples = phases(stamps, 60, (0.25, 0.0, 0.0))
+    steps = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+                  front, samples)
+    for st in steps:
+        assert st.measured_rigid[0] == pytest.approx(0.25, rel=0.02), st.measured_rigid
+        assert abs(st.measured_rigid[1]) < 0.005 and abs(st.measured_rigid[2]) < 0.02
+        np.testing.assert_array_equal(step_speeds(st, 'rigid'), st.measured_rigid)
+    contacts = Forearms(kin).contacts(stamps, front, cl, cr)
+    assert [c[1][0] > 0.05 for c in contacts] == [True, True]
+    assert contacts[0][1][1] > 0 > contacts[1][1][1]
+    assert all(c[2] > 0 for c in contacts)
+
+
 def test_a_frame_without_front_angles_leaves_only_its_step_without_forearms(kin):
     """The front angles missing in one frame of the second step (a joint_states without the
     front joints): that step's measured_forearm is NaN, its hind-feet speeds unchanged; without
@@ -150,11 +169,13 @@ def test_a_frame_without_front_angles_leaves_only_its_step_without_forearms(kin)
     holed = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
                   front, samples, without_front={90})
     assert [bool(np.isnan(s.measured_forearm[0])) for s in holed] == [False, True, False, False]
+    assert [bool(np.isnan(s.measured_rigid[0])) for s in holed] == [False, True, False, False]
     for a, b in zip(full, holed):
         np.testing.assert_array_equal(a.measured_swing, b.measured_swing)
         np.testing.assert_array_equal(a.measured_exact, b.measured_exact)
     plain = _feed(OdometryEstimator(), stamps, pl, pr, cl, cr, front, samples)
     assert all(np.isnan(s.measured_forearm).all() for s in plain)
+    assert all(np.isnan(s.measured_rigid).all() for s in plain)
 
 
 def test_step_speeds_refuses_an_unknown_choice():
@@ -186,3 +207,25 @@ def test_on_the_simulator_the_steps_forearms_read_near_the_true_speed(kin):
     fore = np.mean([s.measured_forearm[0] for s in inside if s.start >= both.window_start - 1e-6
                     and s.end <= both.window_end + 1e-6])
     assert both.measured_mean[0] == pytest.approx((sw.measured_mean[0] + fore) / 2, rel=1e-9)
+
+
+def test_on_the_simulator_the_rigid_fit_holds_the_heading_and_calibrates_below_exact():
+    """ERS-7 start gait walking forward 8 s (bench odometry's ers7_forward run, seed 0):
+    the rigid fit's heading error is under half the exact variant's (bench, seeds 0/4/8:
+    0.77/0.48/0.72 against 4.2/3.6/8.6 °/m), and its distance error is lower. Calibrated with
+    cross terms on one training seed (101; the bench fits on 101–103), the held-out walk's
+    distance error falls below the uncalibrated rigid fit's (bench: 8.9 → 4.2 % on seed 0):
+    the crab of 7 % of the forward speed that no contact senses is the y-from-x term."""
+    from aibo_gait_ros.bench.odometry import run_one
+    from aibo_gait_ros.core.odometry_calibration import (calibration_walks, fit_calibration,
+                                                         merge_samples, step_samples)
+    gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
+    walks = calibration_walks('ers7', gait, seeds=(101,))
+    cal = fit_calibration(merge_samples(step_samples(t, odom_source='rigid') for t in walks),
+                          robot='ers7', gait='ers7_initial', odom_source='rigid', cross=True)
+    assert 0.02 < cal.cross[1] < 0.06, cal.cross        # bench: 0.038
+    r = run_one('ers7', 'ers7_initial', (0.6, 0.0, 0.0), seed=0, pose_jitter=0.03,
+                cals={'rigid_cal': cal})
+    assert r['rigid']['heading_error_deg_per_m'] < 0.5 * r['exact']['heading_error_deg_per_m']
+    assert r['rigid']['distance_error_pct'] < r['exact']['distance_error_pct']
+    assert r['rigid_cal']['distance_error_pct'] < r['rigid']['distance_error_pct'], r

@@ -10,8 +10,8 @@ from aibo_gait_ros.core.errors import OdometryError
 from aibo_gait_ros.core.odometry import (
     CONTACT_CHATTER, FRAME_GAP, LOW_CONTACT, NO_CONTACT, HindFeet, JointFrame,
     OdometryConfig, OdometryEstimator, debounce_contacts, exact_speeds,
-    ground_offset, measured_speeds, rigid_motion, stance_runs, stance_stats,
-    swing_compensated_offset)
+    contact_velocity, ground_offset, measured_speeds, rigid_motion, stance_runs, stance_stats,
+    swing_compensated_offset, trimmed_mean)
 from odostreams import phases, run, trot
 
 DT = 0.008
@@ -548,3 +548,56 @@ def test_exact_variant_ignores_a_scraping_swing_foot():
     ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     assert all(u.step.valid for u in ups)
     np.testing.assert_allclose(ups[1].step.measured_exact, twist, atol=1e-6)
+
+
+def test_trimmed_mean_drops_both_ends_of_each_column():
+    """Five rows, fraction 0.2: one value off each end of each column — (2+3+4)/3 = 3 and
+    (20+30+40)/3 = 30 by hand; fewer than 5 rows: the plain mean; no rows: NaN."""
+    v = np.array([[1.0, 50.0], [2.0, 20.0], [100.0, 30.0], [3.0, 40.0], [4.0, -60.0]])
+    np.testing.assert_allclose(trimmed_mean(v, 0.2), [3.0, 30.0])
+    np.testing.assert_allclose(trimmed_mean(v[:4], 0.2), [26.5, 35.0])
+    assert np.isnan(trimmed_mean(np.zeros((0, 2)))).all()
+    with pytest.raises(OdometryError, match=r'\(n, k\)'):
+        trimmed_mean(np.zeros(3))
+
+
+def test_contact_velocity_ignores_a_slipping_frame_pair():
+    """A paw moving back at 0.3 m/s for 11 frames of 8 ms, one pair of which jumps 4 mm (a
+    slip): the trimmed mean reads −0.3 m/s exactly (the jump is trimmed; the untrimmed mean
+    would read −0.3 − 0.004/0.08 = −0.35), the position is the pairs' mean, the time 80 ms;
+    pairs without contact in both frames do not count."""
+    t = np.arange(12) * 0.008
+    x = -0.3 * t
+    x[6:] -= 0.004
+    p = np.stack([x, np.full(12, 0.06)], axis=1)
+    c = np.ones(12, dtype=bool)
+    c[11] = False
+    vel, pos, tau = contact_velocity(t, p, c, trim=0.2)
+    np.testing.assert_allclose(vel, [-0.3, 0.0], atol=1e-12)
+    assert tau == pytest.approx(0.08)
+    assert pos[1] == pytest.approx(0.06)
+    plain, _, _ = contact_velocity(t, p, c, trim=0.0)
+    assert plain[0] == pytest.approx(-0.35)
+    none = contact_velocity(t, p, np.zeros(12, dtype=bool))
+    assert np.isnan(none[0]).all() and none[2] == 0.0
+
+
+def test_rigid_motion_over_four_contacts_recovers_a_turning_walk():
+    """Four points (hind paws at x −0.1, forearms at x +0.1) on the ground while the body
+    moves with (0.2, 0.05, 0.8): each point's body-frame velocity is (−vx + ω·py, −vy − ω·px);
+    the fit gives the twist back exactly. With only the two hind paws, whose lateral
+    velocities differ only through py, it does too: the system is consistent."""
+    twist = np.array([0.2, 0.05, 0.8])
+    pos = np.array([[-0.1, 0.05], [-0.1, -0.05], [0.1, 0.06], [0.1, -0.06]])
+    vel = np.array([[-twist[0] + twist[2] * py, -twist[1] - twist[2] * px] for px, py in pos])
+    np.testing.assert_allclose(rigid_motion(vel, pos), twist, atol=1e-12)
+    np.testing.assert_allclose(rigid_motion(vel[:2], pos[:2]), twist, atol=1e-12)
+
+
+def test_config_rejects_bad_cross_terms_and_trim():
+    for cross in ((0.0, 0.0), (0.0, math.nan, 0.0), (0.0, 12.0, 0.0)):
+        with pytest.raises(OdometryError, match='cross'):
+            OdometryConfig(cross=cross)
+    for trim in (-0.1, 0.5):
+        with pytest.raises(OdometryError, match='rigid_trim'):
+            OdometryConfig(rigid_trim=trim)

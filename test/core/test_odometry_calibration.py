@@ -178,3 +178,39 @@ def test_calibration_generalises_to_a_fresh_seed_on_the_simulator():
     assert cal.steps > 50 and cal.scale[1] > 1.05       # sideways under-read, corrected up
     r = run_one('ers7', 'ers7_initial', (0.0, 0.3, 0.0), seed=0, cals={'exact_cal': cal})
     assert r['exact_cal']['distance_error_pct'] < r['exact']['distance_error_pct']
+
+
+def test_cross_terms_recover_a_crab_and_a_turn_while_walking_sideways():
+    """Truth built by hand from the measured speeds: x = 0.97·x + 0.01·y, y = 0.9·y + 0.07·x
+    (a gait that crabs 7 % of its forward speed, as the simulated ERS-7 does), θ = 0.95·θ −
+    1.3·y (it turns while it walks sideways): the cross fit gives exactly these gains and
+    terms, residual 0; without ``cross`` only the gains are fitted and the residual is not 0."""
+    rng = np.random.default_rng(3)
+    m = rng.uniform(-0.3, 0.3, size=(12, 3))
+    t = np.stack([0.97 * m[:, 0] + 0.01 * m[:, 1], 0.9 * m[:, 1] + 0.07 * m[:, 0],
+                  0.95 * m[:, 2] - 1.3 * m[:, 1]], axis=1)
+    cal = fit_calibration(_samples(m, t), robot='ers7', gait='g', cross=True)
+    np.testing.assert_allclose(cal.scale, (0.97, 0.9, 0.95), atol=1e-9)
+    np.testing.assert_allclose(cal.cross, (0.01, 0.07, -1.3), atol=1e-9)
+    assert max(cal.twist_variance) < 1e-7
+    cfg = cal.apply()
+    for mi, ti in zip(m, t):
+        np.testing.assert_allclose(calibrated_twist(cfg, mi, mi)[0], ti, atol=1e-9)
+    plain = fit_calibration(_samples(m, t), robot='ers7', gait='g')
+    assert plain.cross == (0.0, 0.0, 0.0) and plain.twist_variance[1] > 1e-5
+
+
+def test_cross_terms_survive_the_file_and_bad_ones_are_refused(tmp_path):
+    cal = OdometryCalibration(robot='ers7', gait='ers7_initial', odom_source='rigid',
+                              scale=(0.976, 0.888, 0.970), cross=(-0.005, 0.038, -1.34))
+    back = load_calibration(save_calibration(cal, tmp_path / 'c.yaml'))
+    assert back == cal
+    assert 'y_from_x: 0.038' in (tmp_path / 'c.yaml').read_text()
+    (tmp_path / 'old.yaml').write_text('scale: [1, 1, 1]\n')
+    assert load_calibration(tmp_path / 'old.yaml').cross == (0.0, 0.0, 0.0)
+    (tmp_path / 'bad.yaml').write_text('scale: [1, 1, 1]\ncross: {y_from_x: lots}\n')
+    with pytest.raises(OdometryError, match='cross'):
+        load_calibration(tmp_path / 'bad.yaml')
+    (tmp_path / 'big.yaml').write_text('scale: [1, 1, 1]\ncross: {y_from_x: 40}\n')
+    with pytest.raises(OdometryError, match='cross'):
+        load_calibration(tmp_path / 'big.yaml')

@@ -12,8 +12,8 @@ from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (FRAME_GAP, HindFeet, OdometryEstimator, extrapolate)
 from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
 
-FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'requested',
-          'executed')
+FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'measured_rigid',
+          'requested', 'executed')
 
 
 @pytest.fixture(scope='module')
