@@ -1,10 +1,10 @@
 """aibo-gait calibrate-odometry [--robot R] [--gait FILE] [--seeds 1 2 3] [--odom-source S]
-[--cross] [--out FILE]
+[--no-cross] [--no-slip-table] [--out FILE]
 
 Calibrates the odometry estimator's ``odom`` for one gait on the simulator: walks the gait
 forward, sideways and turning (core.odometry_calibration.MOTIONS, 8 s each, sensor noise on)
-on the training seeds, fits per-axis gains and the step noise against the simulator's ground
-truth, checks them on a held-out seed (0 unless it is a training seed), and writes the YAML
+on the training seeds, fits per-axis gains, cross terms, a slip table and the step noise
+against the simulator's ground truth, checks them on a held-out seed (0 unless it is a training seed), and writes the YAML
 that the odometry_estimator loads with ``-p calibration_file:=FILE``. A real robot's
 calibration is the same file written by hand from tape-measured walks (README).
 """
@@ -24,18 +24,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="gait YAML file (default: the robot's starting gait)")
     p.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3],
                    help='training seeds of the walks (default 1 2 3)')
-    p.add_argument('--heading-source', default='blend', choices=['measured', 'executed', 'blend'],
-                   help="odom's turn rate: the feet's (measured), the executed request's, or "
-                        "the executed one corrected by the feet's low-passed disagreement "
-                        "(blend, default: on the simulated ERS-7 it halves the straight-walk "
-                        "error of 'measured' and turns as well; docs/NOTES-odometry-fitness.md)")
-    p.add_argument('--odom-source', default='exact', choices=['exact', 'rigid'],
-                   help="the odometry to calibrate: the hind feet's exact variant (default) or "
-                        "the rigid fit over the hind paws and the forearm contacts (ERS-7)")
-    p.add_argument('--cross', action='store_true',
-                   help='also fit the cross terms y from x, x from y, theta from y (a gait that '
-                        'crabs or turns while walking sideways; with --odom-source rigid the '
-                        'best on the simulated ERS-7, docs/NOTES-odometry-fitness.md)')
+    p.add_argument('--heading-source', default='measured',
+                   choices=['measured', 'executed', 'blend'],
+                   help="odom's turn rate: the contacts' (measured, default), the executed "
+                        "request's, or the executed one corrected by the contacts' low-passed "
+                        "disagreement (blend: with the hind feet alone it halved the "
+                        "straight-walk error; docs/NOTES-odometry-fitness.md)")
+    p.add_argument('--odom-source', default='rigid', choices=['exact', 'rigid'],
+                   help="the odometry to calibrate: the rigid fit over the hind paws and the "
+                        "forearm contacts (default; needs the front legs' joint_states) or the "
+                        "hind feet's exact variant")
+    p.add_argument('--no-cross', dest='cross', action='store_false',
+                   help='fit only per-axis gains, not the cross terms y from x, x from y, '
+                        'theta from y (a gait that crabs or turns while walking sideways)')
+    p.add_argument('--no-slip-table', dest='table', action='store_false',
+                   help="no slip table (each calibration walk's remaining error, added near "
+                        "its executed request). With both, the simulated ERS-7 walks "
+                        "straight within 1.2 %% of the path (bench odometry)")
     p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
     p.add_argument('--out', type=Path, default=None,
                    help='calibration file (default: odometry_<gait>.yaml in the cwd)')
@@ -59,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
                                 for t in trials)
         cal = fit_calibration(samples, robot=args.robot, gait=gait.gait_id,
                               odom_source=args.odom_source, cross=args.cross,
+                              table=args.table,
                               heading_source=args.heading_source,
                               truth=f'simulator ground truth, {len(MOTIONS)} walks of '
                                     f'{args.seconds:g} s on seeds '
@@ -73,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'{gait.gait_id} on {args.robot}: {cal.steps} steps; gains x {cal.scale[0]:.3f} '
           f'y {cal.scale[1]:.3f} theta {cal.scale[2]:.3f}, executed theta '
           f'{cal.executed_turn_gain:.3f} (heading {cal.heading_source}); cross terms '
-          f'{" ".join(f"{v:+.3f}" for v in cal.cross)} ({args.odom_source}); '
+          f'{" ".join(f"{v:+.3f}" for v in cal.cross)}, {len(cal.slip_table)} slip-table '
+          f'entries ({args.odom_source}); '
           f'step noise {std[0]:.3f} m/s, {std[1]:.3f} m/s, {std[2]:.3f} rad/s')
     print(f'held-out seed {held}, distance error % of path (uncalibrated -> calibrated):')
     for motion, trial in zip(MOTIONS, checks):

@@ -23,7 +23,9 @@ applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exac
 (the same gains, odom's ``heading_source: blend``: the executed turn rate plus the feet's
 low-passed disagreement with it) and, so the comparison stays fair, ``forward_cal`` (the
 executed request with gains fitted the same way), and ``rigid_cal`` (the rigid fit with gains
-and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y). The slippery runs use the normal carpet's
+and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y), ``exact_table`` and
+``rigid_table`` (gains, cross terms and the slip table of OdometryConfig.slip_table: each
+calibration walk's remaining error, added near its executed request). The slippery runs use the normal carpet's
 calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
@@ -46,7 +48,8 @@ from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
 VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm', 'rigid')
-CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal')
+CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal', 'exact_table',
+              'rigid_table')
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)
 RUNS = (
@@ -58,6 +61,9 @@ RUNS = (
     ('ers7_sideways', 'ers7', 'ers7_initial', (0.0, 0.3, 0.0), None, 'sideways'),
     ('ers7_turning', 'ers7', 'ers7_initial', (0.0, 0.0, 2.0), None, 'turning'),
     ('ers7_forward_turning', 'ers7', 'ers7_initial', (0.3, 0.0, 1.0), None, 'turning'),
+    # not one of the calibration walks' motions (core.odometry_calibration.MOTIONS): how a
+    # slip table fitted on those carries over to a motion between them
+    ('ers7_curve_off_table', 'ers7', 'ers7_initial', (0.45, 0.1, -0.5), None, 'turning'),
     ('ers7_forward_slippery_0.25', 'ers7', 'ers7_initial', (0.6, 0.0, 0.0), 0.25, 'straight'),
     ('ers7_forward_slippery_0.1', 'ers7', 'ers7_initial', (0.6, 0.0, 0.0), 0.1, 'straight'),
 )
@@ -91,6 +97,10 @@ def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: fl
         'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth),
         'rigid_cal': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
                                      odom_source='rigid', cross=True),
+        'exact_table': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
+                                       cross=True, table=True),
+        'rigid_table': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
+                                       odom_source='rigid', cross=True, table=True),
     }
 
 
@@ -204,6 +214,7 @@ def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
                               for sd in seeds])
         r['calibration'] = {k: {'scale': list(c.scale),
                                 'cross': list(c.cross),
+                                'slip_table': [list(e) for e in c.slip_table],
                                 'executed_turn_gain': c.executed_turn_gain,
                                 'heading_source': c.heading_source,
                                 'twist_std': [math.sqrt(v) for v in c.twist_variance],
@@ -218,10 +229,14 @@ def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
                 r[v]['goal_met'] = bool(m is not None and m <= GOALS[kind])
                 worst = r[v].get(metric_key + '_max')
                 r[v]['goal_met_every_seed'] = bool(worst is not None and worst <= GOALS[kind])
+                if friction is not None:
+                    ex = r[v].get('distance_error_pct')
+                    fw = r['forward'].get('distance_error_pct')
+                    r[v]['better_than_forward'] = bool(ex is not None and fw is not None
+                                                       and ex < fw)
         r['goal_met'] = r['exact']['goal_met']
         if friction is not None:
-            ex, fw = r['exact'].get('distance_error_pct'), r['forward'].get('distance_error_pct')
-            r['better_than_forward'] = bool(ex is not None and fw is not None and ex < fw)
+            r['better_than_forward'] = r['exact']['better_than_forward']
         runs[name] = r
     return {'benchmark': 'odometry', 'seconds': seconds, 'seeds': list(seeds), 'skip': skip,
             'pose_jitter': pose_jitter, 'calibration_seeds': list(train) if calibrate else [],
@@ -244,7 +259,8 @@ def summary(result: dict[str, Any]) -> str:
         lines.append(f'{name:28s} {r["kind"]:9s} ' + ' '.join(f'{c:>17s}' for c in cells)
                      + f'  goal {"met" if r["goal_met"] else "MISSED"}'
                      + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
-                               for v in ('exact_cal', 'exact_blend', 'rigid_cal') if v in r))
+                               for v in ('exact_cal', 'exact_blend', 'rigid_cal', 'rigid_table')
+                               if v in r))
     lines.append(f'mean over seeds {result["seeds"]}'
                  + (f'; calibrated variants fitted on seeds {result["calibration_seeds"]}'
                     if result.get('calibration_seeds') else ''))

@@ -527,6 +527,16 @@ class OdometryConfig:
     #: simulated ERS-7 walking forward drifts sideways at 7 % of its speed, which no foot
     #: senses) or turns while it walks sideways; (0, 0, 0): none
     cross: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: calibration slip table: entries (executed x, y, θ, correction x, y, θ), each a
+    #: calibration walk's mean executed request and its mean remaining error (truth − the
+    #: calibrated twist). A valid step adds the table's kernel-weighted correction for its own
+    #: executed request (slip_correction): how the contacts slide depends on the motion, not
+    #: linearly (the simulated ERS-7 reads x 6 % high walking forward and 0 % on a curve).
+    #: Far from every entry the correction fades to 0. (): none
+    slip_table: tuple[tuple[float, ...], ...] = ()
+    #: the slip table's kernel widths over the executed request (m/s, m/s, rad/s); the
+    #: calibration motions differ by at least 0.15 m/s or 1 rad/s
+    slip_width: tuple[float, float, float] = (0.05, 0.05, 0.3)
     #: where ``odom``'s turn rate comes from: 'measured' (the hind feet, as ``odom_source``,
     #: × scale[2]), 'executed' (the request after the engine's limits × executed_turn_gain) or
     #: 'blend' (the executed turn rate plus the feet's low-passed disagreement with it, see
@@ -582,6 +592,19 @@ class OdometryConfig:
             raise OdometryError(f'cross must be three numbers in (-10, 10), '
                                 f'got {list(self.cross)}')
         object.__setattr__(self, 'cross', cross)
+        try:
+            table = tuple(tuple(float(v) for v in e) for e in self.slip_table)
+        except (TypeError, ValueError):
+            raise OdometryError('slip_table entries must be 6 numbers each') from None
+        if not all(len(e) == 6 and all(math.isfinite(v) for v in e) for e in table):
+            raise OdometryError('slip_table entries must be 6 finite numbers each '
+                                '(executed x, y, theta, correction x, y, theta)')
+        object.__setattr__(self, 'slip_table', table)
+        width = tuple(float(v) for v in self.slip_width)
+        if len(width) != 3 or not all(math.isfinite(v) and v > 0 for v in width):
+            raise OdometryError(f'slip_width must be three positive numbers, '
+                                f'got {list(self.slip_width)}')
+        object.__setattr__(self, 'slip_width', width)
         if not (math.isfinite(self.executed_turn_gain) and 0.0 < self.executed_turn_gain < 10.0):
             raise OdometryError(f'executed_turn_gain must be in (0, 10), '
                                 f'got {self.executed_turn_gain}')
@@ -671,15 +694,38 @@ class _Pose:
     cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
 
-def calibrated_twist(cfg: OdometryConfig, measured: np.ndarray, executed: np.ndarray,
-                     bias: float = 0.0) -> tuple[np.ndarray, float]:
-    """The ``odom`` twist of a valid step and the new heading bias (``heading_source``
-    'blend'; 0 otherwise): ``measured`` (x, y, θ) × ``cfg.scale`` plus ``cfg.cross``'s terms,
-    its θ replaced per ``cfg.heading_source`` when the executed turn rate is finite."""
+def slip_correction(table: Sequence[Sequence[float]], width: Sequence[float],
+                    executed: np.ndarray | Sequence[float]) -> np.ndarray:
+    """The slip table's correction (x, y, θ) for a step with this executed request: the
+    entries' corrections weighted by w = exp(−½ Σ ((e − eᵢ) / width)²), divided by
+    max(Σ w, 1), so that near one entry (or several alike) it is theirs and far from all it
+    fades to 0. Zero without entries or with a non-finite request."""
+    e = np.asarray(executed, dtype=float)
+    if not len(table) or not np.all(np.isfinite(e)):
+        return np.zeros(3)
+    tab = np.asarray(table, dtype=float)
+    w = np.exp(-0.5 * np.sum(((tab[:, :3] - e) / np.asarray(width, dtype=float)) ** 2, axis=1))
+    return (w[:, None] * tab[:, 3:]).sum(axis=0) / max(float(w.sum()), 1.0)
+
+
+def linear_calibration(cfg: OdometryConfig, measured: np.ndarray) -> np.ndarray:
+    """``measured`` (x, y, θ) × ``cfg.scale`` plus ``cfg.cross``'s terms."""
     m = np.asarray(measured, dtype=float)
     out = m * np.asarray(cfg.scale)
     if any(cfg.cross):
         out += np.asarray(cfg.cross) * m[[1, 0, 1]]
+    return out
+
+
+def calibrated_twist(cfg: OdometryConfig, measured: np.ndarray, executed: np.ndarray,
+                     bias: float = 0.0) -> tuple[np.ndarray, float]:
+    """The ``odom`` twist of a valid step and the new heading bias (``heading_source``
+    'blend'; 0 otherwise): :func:`linear_calibration` of ``measured`` plus the slip table's
+    :func:`slip_correction` for ``executed``, its θ replaced per ``cfg.heading_source`` when
+    the executed turn rate is finite."""
+    out = linear_calibration(cfg, measured)
+    if cfg.slip_table:
+        out += slip_correction(cfg.slip_table, cfg.slip_width, executed)
     w_exec = float(executed[2]) * cfg.executed_turn_gain
     if cfg.heading_source == 'measured' or not math.isfinite(w_exec):
         return out, bias

@@ -31,7 +31,8 @@ import numpy as np
 import yaml
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.odometry import OdometryConfig, calibrated_twist, step_speeds
+from aibo_gait_ros.core.odometry import (OdometryConfig, calibrated_twist, linear_calibration,
+                                         step_speeds)
 
 #: The walks of :func:`calibrate`, as fractions of the robot's "as fast as possible" forward
 #: speed (x, y) and rad/s (θ): forward, both sideways, both turns, two curves, a diagonal.
@@ -53,6 +54,9 @@ class OdometryCalibration:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     #: cross terms (x from y, y from x, θ from y), OdometryConfig.cross; zero unless fitted
     cross: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: OdometryConfig.slip_table: per calibration walk (executed x, y, θ, correction x, y, θ)
+    slip_table: tuple[tuple[float, ...], ...] = ()
+    slip_width: tuple[float, float, float] = OdometryConfig.slip_width
     #: gain on the executed turn rate (heading_source 'executed' and 'blend')
     executed_turn_gain: float = 1.0
     #: variance of the calibrated step twist's error, per axis: (m/s)², (m/s)², (rad/s)²
@@ -67,7 +71,9 @@ class OdometryCalibration:
         base = config or OdometryConfig()
         return dataclasses.replace(base, odom_source=self.odom_source,
                                    heading_source=self.heading_source, scale=self.scale,
-                                   cross=self.cross, executed_turn_gain=self.executed_turn_gain,
+                                   cross=self.cross, slip_table=self.slip_table,
+                                   slip_width=self.slip_width,
+                                   executed_turn_gain=self.executed_turn_gain,
                                    twist_variance=self.twist_variance)
 
 
@@ -144,7 +150,7 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
                     odom_source: str = 'exact', heading_source: str = 'measured',
                     truth: str = '', min_signal: float = 1e-4,
                     heading_blend: float = OdometryConfig.heading_blend,
-                    cross: bool = False) -> OdometryCalibration:
+                    cross: bool = False, table: bool = False) -> OdometryCalibration:
     """Per-axis gains g = Σ w·m·t / Σ w·m² (weights w = step durations) of the measured x, y,
     θ and of the executed θ, and the residual variance Σ w·(t − ω̂)² / Σ w of each axis of the
     calibrated odom twist, its θ as ``heading_source`` makes it (for 'blend' the filter runs
@@ -154,7 +160,12 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
     ``cross``: each axis also gets one cross term (OdometryConfig.cross: x from y, y from x,
     θ from y), fitted jointly with its gain. θ from x is left out on purpose: a full 3×3
     matrix fitted the training walks' spurious rotations and doubled the held-out forward
-    error (docs/NOTES-odometry-fitness.md, "Calibration")."""
+    error (docs/NOTES-odometry-fitness.md, "Calibration").
+
+    ``table``: after the gains (and cross terms), a slip table (OdometryConfig.slip_table)
+    with one entry per walk (``samples['walk']``; all steps one walk without it): the walk's
+    duration-weighted mean executed request and mean remaining error, truth − the linearly
+    calibrated twist."""
     m, t, w = samples['measured'], samples['truth'], samples['duration']
     if len(w) < 3:
         raise OdometryError(f'calibration needs at least 3 valid steps, got {len(w)}')
@@ -169,8 +180,10 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
     cal = OdometryCalibration(robot=robot, gait=gait, odom_source=odom_source,
                               heading_source=heading_source, scale=gains, cross=terms,
                               executed_turn_gain=g_exec, steps=int(len(w)), truth=truth)
-    cfg = dataclasses.replace(cal.apply(), heading_blend=heading_blend)
     walk = samples.get('walk', np.zeros(len(w)))
+    if table:
+        cal = dataclasses.replace(cal, slip_table=_slip_table(cal, samples, walk))
+    cfg = dataclasses.replace(cal.apply(), heading_blend=heading_blend)
     est = np.empty_like(m)
     bias, last = 0.0, None
     for i in range(len(w)):
@@ -179,6 +192,35 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
         est[i], bias = calibrated_twist(cfg, m[i], samples['executed'][i], bias)
     var = np.sum(w[:, None] * (t - est) ** 2, axis=0) / np.sum(w)
     return dataclasses.replace(cal, twist_variance=tuple(max(float(v), 1e-8) for v in var))
+
+
+def _slip_table(cal: OdometryCalibration, samples: dict[str, np.ndarray], walk: np.ndarray
+                ) -> tuple[tuple[float, ...], ...]:
+    cfg = cal.apply()
+    m, t, w, e = samples['measured'], samples['truth'], samples['duration'], samples['executed']
+    rest = t - np.array([linear_calibration(cfg, mi) for mi in m]).reshape(-1, 3)
+    entries = []
+    for k in np.unique(walk):
+        sel = (walk == k) & np.all(np.isfinite(e), axis=1)
+        if not sel.any():
+            continue
+        ww = w[sel][:, None]
+        entries.append((float(ww.sum()), (e[sel] * ww).sum(axis=0) / ww.sum(),
+                        (rest[sel] * ww).sum(axis=0) / ww.sum()))
+    # walks of the same motion (the training seeds) have the same executed request: one entry
+    merged: list[list] = []
+    close = 0.1 * np.asarray(cfg.slip_width)
+    for wt, ex, corr in entries:
+        for m_ in merged:
+            if np.all(np.abs(m_[1] - ex) <= close):
+                tot = m_[0] + wt
+                m_[1] = (m_[0] * m_[1] + wt * ex) / tot
+                m_[2] = (m_[0] * m_[2] + wt * corr) / tot
+                m_[0] = tot
+                break
+        else:
+            merged.append([wt, ex, corr])
+    return tuple(tuple(float(v) for v in np.concatenate([ex, corr])) for _, ex, corr in merged)
 
 
 def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: float = 8.0,
@@ -204,7 +246,7 @@ def calibration_walks(robot: str, gait: Any, *, seeds: Sequence[int], seconds: f
 def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
               seconds: float = 8.0, odom_source: str = 'exact',
               heading_source: str = 'measured', skip: float = 1.0,
-              cross: bool = False) -> OdometryCalibration:
+              cross: bool = False, table: bool = False) -> OdometryCalibration:
     """Calibrate ``gait`` (a GaitSet) on the simulated ``robot`` from :func:`calibration_walks`
     on ``seeds`` against the simulator's ground truth."""
     trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds)
@@ -212,7 +254,7 @@ def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
                             for tr in trials)
     return fit_calibration(samples, robot=robot, gait=getattr(gait, 'gait_id', str(gait)),
                            odom_source=odom_source, heading_source=heading_source,
-                           cross=cross, truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
+                           cross=cross, table=table, truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
                                  f'on seeds {" ".join(str(s) for s in seeds)}')
 
 
@@ -224,13 +266,18 @@ def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
             'heading_source': cal.heading_source,
             'scale': {a: float(v) for a, v in zip(AXES, cal.scale)},
             'cross': {k: float(v) for k, v in zip(CROSS_KEYS, cal.cross)},
+            'slip_table': [{'executed': [float(v) for v in e[:3]],
+                            'correction': [float(v) for v in e[3:]]} for e in cal.slip_table],
+            'slip_width': {a: float(v) for a, v in zip(AXES, cal.slip_width)},
             'executed_turn_gain': float(cal.executed_turn_gain),
             'twist_variance': {a: float(v) for a, v in zip(AXES, cal.twist_variance)},
             'steps': cal.steps, 'truth': cal.truth}
     header = ('# Odometry calibration of one gait (aibo-gait calibrate-odometry).\n'
               '# scale: gains on the odom twist (1 = uncalibrated), executed_turn_gain: on the\n'
               '# executed turn rate (heading_source executed/blend); cross: x += x_from_y * y,\n'
-              '# y += y_from_x * x, theta += theta_from_y * y; twist_variance: (m/s)^2,\n'
+              '# y += y_from_x * x, theta += theta_from_y * y; slip_table: per calibration walk\n'
+              '# its executed request and the correction added near it (m/s, m/s, rad/s),\n'
+              '# slip_width: the kernel widths over the request; twist_variance: (m/s)^2,\n'
               '# (m/s)^2, (rad/s)^2 of a calibrated step. Load with the odometry_estimator\n'
               '# parameter calibration_file.\n')
     path.write_text(header + yaml.safe_dump(data, sort_keys=False))
@@ -275,8 +322,15 @@ def load_calibration(path: str | Path) -> OdometryCalibration:
         raise OdometryError(f'{path}: cross must have {", ".join(CROSS_KEYS)} numbers') from None
     if not all(math.isfinite(v) for v in terms):
         raise OdometryError(f'{path}: cross must be finite numbers, got {cross}')
+    try:
+        slip = tuple(tuple(float(v) for v in (*e['executed'], *e['correction']))
+                     for e in data.get('slip_table') or ())
+    except (KeyError, TypeError, ValueError):
+        raise OdometryError(f'{path}: slip_table entries need executed and correction, '
+                            f'three numbers each') from None
     cal = OdometryCalibration(
         robot=str(data.get('robot', '')), gait=str(data.get('gait', '')), cross=terms,
+        slip_table=slip, slip_width=triple('slip_width', OdometryConfig.slip_width),
         odom_source=str(data.get('odom_source', 'exact')),
         heading_source=str(data.get('heading_source', 'measured')),
         scale=triple('scale', (1.0, 1.0, 1.0)),

@@ -215,17 +215,24 @@ def test_on_the_simulator_the_rigid_fit_holds_the_heading_and_calibrates_below_e
     0.77/0.48/0.72 against 4.2/3.6/8.6 °/m), and its distance error is lower. Calibrated with
     cross terms on one training seed (101; the bench fits on 101–103), the held-out walk's
     distance error falls below the uncalibrated rigid fit's (bench: 8.9 → 4.2 % on seed 0):
-    the crab of 7 % of the forward speed that no contact senses is the y-from-x term."""
+    the crab of 7 % of the forward speed that no contact senses is the y-from-x term. With
+    the slip table too it is within the issue's 5 %."""
     from aibo_gait_ros.bench.odometry import run_one
     from aibo_gait_ros.core.odometry_calibration import (calibration_walks, fit_calibration,
                                                          merge_samples, step_samples)
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
     walks = calibration_walks('ers7', gait, seeds=(101,))
-    cal = fit_calibration(merge_samples(step_samples(t, odom_source='rigid') for t in walks),
-                          robot='ers7', gait='ers7_initial', odom_source='rigid', cross=True)
+    samples = merge_samples(step_samples(t, odom_source='rigid') for t in walks)
+    cal = fit_calibration(samples, robot='ers7', gait='ers7_initial', odom_source='rigid',
+                          cross=True)
+    table = fit_calibration(samples, robot='ers7', gait='ers7_initial', odom_source='rigid',
+                            cross=True, table=True)
     assert 0.02 < cal.cross[1] < 0.06, cal.cross        # bench: 0.038
+    assert len(table.slip_table) == 8                   # one entry per calibration motion
     r = run_one('ers7', 'ers7_initial', (0.6, 0.0, 0.0), seed=0, pose_jitter=0.03,
-                cals={'rigid_cal': cal})
+                cals={'rigid_cal': cal, 'rigid_table': table})
     assert r['rigid']['heading_error_deg_per_m'] < 0.5 * r['exact']['heading_error_deg_per_m']
     assert r['rigid']['distance_error_pct'] < r['exact']['distance_error_pct']
     assert r['rigid_cal']['distance_error_pct'] < r['rigid']['distance_error_pct'], r
+    # the issue's goal for walking straight, 5 % (bench, table fitted on 101–103: 0.4 %)
+    assert r['rigid_table']['distance_error_pct'] < 5.0, r

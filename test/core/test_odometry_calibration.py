@@ -214,3 +214,68 @@ def test_cross_terms_survive_the_file_and_bad_ones_are_refused(tmp_path):
     (tmp_path / 'big.yaml').write_text('scale: [1, 1, 1]\ncross: {y_from_x: 40}\n')
     with pytest.raises(OdometryError, match='cross'):
         load_calibration(tmp_path / 'big.yaml')
+
+
+def test_slip_correction_is_the_nearest_entries_and_fades_far_from_them():
+    """One entry at executed (0.3, 0, 0) with correction (−0.01, 0.01, 0): at that request
+    the correction is the entry's exactly (w = 1); 0.3 m/s sideways of it (6 widths in x and y)
+    it is below 1e-12 (w = e^−36); two equal entries give the same (Σw = 2, divided by 2); a
+    request half a width away in x gets e^−1/8 of it; a NaN request, none."""
+    from aibo_gait_ros.core.odometry import slip_correction
+    width = (0.05, 0.05, 0.3)
+    entry = (0.3, 0.0, 0.0, -0.01, 0.01, 0.0)
+    np.testing.assert_allclose(slip_correction([entry], width, (0.3, 0, 0)), entry[3:])
+    assert np.abs(slip_correction([entry], width, (0.0, 0.3, 0.0))).max() < 1e-12
+    np.testing.assert_allclose(slip_correction([entry, entry], width, (0.3, 0, 0)), entry[3:])
+    np.testing.assert_allclose(slip_correction([entry], width, (0.325, 0, 0)),
+                               np.array(entry[3:]) * math.exp(-0.125))
+    assert not slip_correction([entry], width, (math.nan, 0, 0)).any()
+    assert not slip_correction([], width, (0.3, 0, 0)).any()
+
+
+def _walk_samples():
+    """Three motions, 4 identical steps each (the numbers are the simulated ERS-7's rigid fit,
+    rounded: forward, sideways, turning), and the forward walk once more as a second seed."""
+    walks = [((0.31, 0.0, 0.0), (0.284, 0.0, 0.0), (0.294, 0.021, 0.003)),
+             ((0.005, 0.163, 0.26), (0.0, 0.125, 0.0), (0.011, 0.152, 0.056)),
+             ((0.006, 0.045, 1.3), (0.0, 0.0, 0.94), (0.01, 0.035, 1.25)),
+             ((0.31, 0.0, 0.0), (0.284, 0.0, 0.0), (0.294, 0.021, 0.003))]
+    m, e, t, k = [], [], [], []
+    for i, (mi, ei, ti) in enumerate(walks):
+        for _ in range(4):
+            m.append(mi), e.append(ei), t.append(ti), k.append(i)
+    s = _samples(m, t, executed=e)
+    s['walk'] = np.array(k)
+    return s
+
+
+def test_the_slip_table_removes_what_the_gains_leave_per_motion():
+    """Gains and cross terms cannot fit all three motions (the residual is not 0); the slip
+    table then holds one entry per motion (the two forward walks merged: same request) and
+    every step's calibrated twist is its truth within 1e-5 (the other entries are at least 4
+    widths away: w ≤ e^−8 = 3.4e-4 of their corrections of ≤ 0.03)."""
+    s = _walk_samples()
+    lin = fit_calibration(s, robot='ers7', gait='g', cross=True)
+    assert max(lin.twist_variance) > 1e-6
+    cal = fit_calibration(s, robot='ers7', gait='g', cross=True, table=True)
+    assert len(cal.slip_table) == 3
+    cfg = cal.apply()
+    for mi, ei, ti in zip(s['measured'], s['executed'], s['truth']):
+        np.testing.assert_allclose(calibrated_twist(cfg, mi, ei)[0], ti, atol=1e-5)
+    assert max(cal.twist_variance) == 1e-8      # the floor of fit_calibration
+
+
+def test_the_slip_table_survives_the_file_and_a_bad_one_is_refused(tmp_path):
+    cal = fit_calibration(_walk_samples(), robot='ers7', gait='g', odom_source='rigid',
+                          cross=True, table=True)
+    back = load_calibration(save_calibration(cal, tmp_path / 'c.yaml'))
+    assert back == cal
+    (tmp_path / 'bad.yaml').write_text('scale: [1, 1, 1]\nslip_table: [{executed: [0.3, 0]}]\n')
+    with pytest.raises(OdometryError, match='slip_table'):
+        load_calibration(tmp_path / 'bad.yaml')
+    (tmp_path / 'short.yaml').write_text(
+        'scale: [1, 1, 1]\nslip_table: [{executed: [0.3, 0], correction: [0, 0, 0]}]\n')
+    with pytest.raises(OdometryError, match='slip_table'):
+        load_calibration(tmp_path / 'short.yaml')
+    with pytest.raises(OdometryError, match='slip_width'):
+        OdometryConfig(slip_width=(0.05, 0.0, 0.3))

@@ -211,10 +211,12 @@ def test_frames_without_the_front_legs_still_measure_the_hind_feet(ros, start_no
 
 def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_path):
     """``calibration_file``: the node's odom equals the core's with the same calibration
-    (gains 0.9 / 1.2 / 1.1, executed heading, step noise); the step results stay raw."""
+    (the rigid choice, gains 0.9 / 1.2 / 1.1, cross term y from x 0.07, executed heading,
+    step noise); the step results stay raw."""
     from aibo_gait_ros.core.odometry_calibration import OdometryCalibration, save_calibration
     cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='executed',
-                              scale=(0.9, 1.2, 1.1), twist_variance=(1e-4, 2e-4, 3e-3))
+                              odom_source='rigid', scale=(0.9, 1.2, 1.1),
+                              cross=(0.0, 0.07, 0.0), twist_variance=(1e-4, 2e-4, 3e-3))
     path = save_calibration(cal, tmp_path / 'cal.yaml')
     proc = start_node('odometry_estimator', ros_args=['-p', f'calibration_file:={path}'])
     assert proc.wait_for_output('calibration'), proc.output()
@@ -232,8 +234,13 @@ def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_
     o = h.odom[-1]
     np.testing.assert_allclose([o.twist.twist.linear.x, o.twist.twist.linear.y,
                                 o.twist.twist.angular.z], est.state.twist, atol=1e-12)
-    # the calibration made a difference: x gain 0.9, heading from the executed request (0)
-    assert est.state.twist[0] == pytest.approx(0.9 * plain_est.state.twist[0], rel=1e-9)
+    # the calibration made a difference: the rigid fit's x × 0.9, y × 1.2 + 0.07 x, heading
+    # from the executed request (0)
+    last = expected[-1].step
+    assert last.valid and np.isfinite(last.measured_rigid).all(), last
+    rx, ry = last.measured_rigid[:2]
+    assert est.state.twist[0] == pytest.approx(0.9 * rx, rel=1e-9)
+    assert est.state.twist[1] == pytest.approx(1.2 * ry + 0.07 * rx, rel=1e-9)
     assert est.state.twist[2] == 0.0 and plain_est.state.twist[2] != 0.0
     tcov = np.array(o.twist.covariance).reshape(6, 6)
     assert tcov[0, 0] == pytest.approx(1e-4) and tcov[5, 5] == pytest.approx(3e-3)
