@@ -37,9 +37,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from aibo_gait_ros.core.errors import OdometryError
 from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.odometry import trimmed_mean
+from aibo_gait_ros.core.odometry import leg_angles, trimmed_mean
 from aibo_gait_ros.core.robot import JOINT_NAMES, JOINTS, LEGS
 
 __all__ = ['DIAGONAL', 'FRONT_LEGS', 'Forearms', 'forearm_speed']
@@ -69,16 +68,7 @@ class Forearms:
 
     def angles(self, angles: Mapping[str, float] | np.ndarray | Sequence[float]) -> np.ndarray:
         """(2, 3) front-leg angles, rad."""
-        if isinstance(angles, Mapping):
-            try:
-                return np.array([[angles[f'{leg}_{j}'] for j in JOINTS] for leg in FRONT_LEGS],
-                                dtype=float)
-            except KeyError as exc:
-                raise OdometryError(f'joint angle {exc.args[0]} missing') from None
-        a = np.asarray(angles, dtype=float)
-        if a.shape != (len(JOINT_NAMES),):
-            raise OdometryError(f'angles must be ({len(JOINT_NAMES)},), got {a.shape}')
-        return _front_angles(a)
+        return leg_angles(angles, FRONT_LEGS)
 
     def speed(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
               hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]

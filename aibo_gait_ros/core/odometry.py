@@ -646,21 +646,27 @@ class HindFeet:
     def positions(self, angles: Mapping[str, float] | np.ndarray | Sequence[float]
                   ) -> tuple[np.ndarray, np.ndarray]:
         """(left (3,), right (3,)) paw positions in the body frame, m."""
-        out = []
-        for leg in self.legs:
-            if isinstance(angles, Mapping):
-                try:
-                    q = np.array([angles[f'{leg}_{j}'] for j in JOINTS], dtype=float)
-                except KeyError as exc:
-                    raise OdometryError(f'joint angle {exc.args[0]} missing') from None
-            else:
-                a = np.asarray(angles, dtype=float)
-                if a.shape != (len(JOINT_NAMES),):
-                    raise OdometryError(f'angles must be ({len(JOINT_NAMES)},), got {a.shape}')
-                i = JOINT_NAMES.index(f'{leg}_{JOINTS[0]}')
-                q = a[i:i + 3]
-            out.append(np.asarray(self._forward(leg, q), dtype=float))
-        return out[0], out[1]
+        q = leg_angles(angles, self.legs)
+        return (np.asarray(self._forward(self.legs[0], q[0]), dtype=float),
+                np.asarray(self._forward(self.legs[1], q[1]), dtype=float))
+
+
+def leg_angles(angles: Mapping[str, float] | np.ndarray | Sequence[float],
+               legs: Sequence[str]) -> np.ndarray:
+    """(len(legs), 3) joint angles (rad) of ``legs`` out of a mapping joint name → rad
+    (``lh_rotator`` …) or a (12,) array in ``JOINT_NAMES`` order; OdometryError if one is
+    missing or the array has another shape."""
+    if isinstance(angles, Mapping):
+        try:
+            return np.array([[angles[f'{leg}_{j}'] for j in JOINTS] for leg in legs],
+                            dtype=float)
+        except KeyError as exc:
+            raise OdometryError(f'joint angle {exc.args[0]} missing') from None
+    a = np.asarray(angles, dtype=float)
+    if a.shape != (len(JOINT_NAMES),):
+        raise OdometryError(f'angles must be ({len(JOINT_NAMES)},), got {a.shape}')
+    first = [JOINT_NAMES.index(f'{leg}_{JOINTS[0]}') for leg in legs]
+    return np.stack([a[i:i + 3] for i in first])
 
 
 def _key(stamp: float) -> int:
