@@ -91,3 +91,26 @@ def test_local_dds_defaults_keep_what_the_user_chose():
     mine = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'SHM',
             'ROS_DOMAIN_ID': '7'}
     assert {k: ensure_local_dds(dict(mine))[k] for k in mine} == mine
+
+
+def test_calibrate_odometry_writes_a_rigid_calibration_with_cross_terms_and_a_slip_table(
+        tmp_path):
+    """calibrate-odometry, one training seed, 4 s walks: the file's odometry is the rigid fit,
+    it has the three cross terms and one slip-table entry per calibration motion (8), it loads;
+    the printout names the held-out seed. --odom-source exact --no-cross --no-slip-table
+    writes gains only."""
+    from aibo_gait_ros.core.odometry_calibration import MOTIONS, load_calibration
+    out = tmp_path / 'cal.yaml'
+    r = run('calibrate-odometry', '--seeds', '101', '--seconds', '4', '--out', str(out),
+            timeout=300.0)
+    assert r.returncode == 0, r.stderr
+    cal = load_calibration(out)
+    assert cal.odom_source == 'rigid' and cal.heading_source == 'measured'
+    assert len(cal.slip_table) == len(MOTIONS) and any(cal.cross)
+    assert 'held-out seed 0' in r.stdout and 'slip-table' in r.stdout
+    plain = tmp_path / 'plain.yaml'
+    r = run('calibrate-odometry', '--seeds', '101', '--seconds', '4', '--out', str(plain),
+            '--odom-source', 'exact', '--no-cross', '--no-slip-table', timeout=300.0)
+    assert r.returncode == 0, r.stderr
+    cal = load_calibration(plain)
+    assert cal.odom_source == 'exact' and cal.cross == (0.0, 0.0, 0.0) and not cal.slip_table

@@ -28,7 +28,7 @@ from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
 
-CHOICES = ('swing', 'exact', 'swing_forearm')
+CHOICES = ('swing', 'exact', 'swing_forearm', 'rigid')
 
 
 def spearman(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
