@@ -75,27 +75,13 @@ class Forearms:
               ) -> np.ndarray:
         """(vx, vy) m/s over frames (T,): ``front`` (T, 2, 3) angles, the hind switches (T,).
         NaN without a frame pair whose diagonal hind switch is closed in both frames."""
-        t = np.asarray(stamps, dtype=float)
-        q = np.asarray(front, dtype=float)
-        hind = {'lh': np.asarray(hind_left, dtype=bool), 'rh': np.asarray(hind_right, dtype=bool)}
-        if q.shape != (len(t), 2, 3) or any(h.shape != t.shape for h in hind.values()):
-            raise ValueError(f'front must be ({len(t)}, 2, 3) and the switches ({len(t)},), '
-                             f'got {q.shape}, {hind["lh"].shape}, {hind["rh"].shape}')
-        kin = self._kin
         moved = np.zeros(2)
         time = 0.0
-        for k, leg in enumerate(FRONT_LEGS):
-            g = hind[DIAGONAL[leg]]
-            for i in np.flatnonzero(g[:-1] & g[1:]):
-                dt = t[i + 1] - t[i]
-                if not dt > 0.0:
-                    continue
-                a, b = q[i, k], q[i + 1, k]
-                c = kin.cowling_point(leg, kin.lower_leg_inclination(leg, a))
-                moved -= (kin.forward(leg, b, c) - kin.forward(leg, a, c))[:2]
-                time += dt
+        for dt, pa, pb in self._pairs(stamps, front, hind_left, hind_right):
+            for j in range(len(dt)):       # pair by pair: the same sums as session 7's code
+                moved -= pb[j] - pa[j]
+                time += dt[j]
         return moved / time if time > 0.0 else np.full(2, math.nan)
-
 
     def contacts(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
                  hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool],
@@ -105,6 +91,22 @@ class Forearms:
         fixed in the lower leg over each frame pair, as in :meth:`speed`) as the
         ``trimmed_mean`` over the pairs gated by the diagonal hind switch, the point's
         time-mean position (2,) and the pairs' time (s; 0 and NaN without a pair)."""
+        out = []
+        for dt, pa, pb in self._pairs(stamps, front, hind_left, hind_right):
+            time = float(dt.sum())
+            if time > 0.0:
+                mid = (0.5 * (pa + pb) * dt[:, None]).sum(axis=0) / time
+                out.append((trimmed_mean((pb - pa) / dt[:, None], trim), mid, time))
+            else:
+                out.append((np.full(2, math.nan), np.full(2, math.nan), 0.0))
+        return out
+
+    def _pairs(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
+               hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per front leg (FRONT_LEGS order), over the frame pairs (t, t+1) whose diagonal hind
+        switch is closed in both frames: Δt (n,) and the body-frame (x, y) of the cowling point
+        c_t at t and at t+1, (n, 2) each (c_t held fixed in the lower leg over the pair)."""
         t = np.asarray(stamps, dtype=float)
         q = np.asarray(front, dtype=float)
         hind = {'lh': np.asarray(hind_left, dtype=bool), 'rh': np.asarray(hind_right, dtype=bool)}
@@ -115,21 +117,13 @@ class Forearms:
         out = []
         for k, leg in enumerate(FRONT_LEGS):
             g = hind[DIAGONAL[leg]]
-            vel, mid, time = [], np.zeros(2), 0.0
-            for i in np.flatnonzero(g[:-1] & g[1:]):
-                dt = t[i + 1] - t[i]
-                if not dt > 0.0:
-                    continue
+            idx = [i for i in np.flatnonzero(g[:-1] & g[1:]) if t[i + 1] - t[i] > 0.0]
+            pa, pb = np.zeros((len(idx), 2)), np.zeros((len(idx), 2))
+            for j, i in enumerate(idx):
                 a, b = q[i, k], q[i + 1, k]
                 c = kin.cowling_point(leg, kin.lower_leg_inclination(leg, a))
-                pa, pb = kin.forward(leg, a, c)[:2], kin.forward(leg, b, c)[:2]
-                vel.append((pb - pa) / dt)
-                mid += 0.5 * (pa + pb) * dt
-                time += dt
-            if time > 0.0:
-                out.append((trimmed_mean(vel, trim), mid / time, time))
-            else:
-                out.append((np.full(2, math.nan), np.full(2, math.nan), 0.0))
+                pa[j], pb[j] = kin.forward(leg, a, c)[:2], kin.forward(leg, b, c)[:2]
+            out.append((np.array([t[i + 1] - t[i] for i in idx], dtype=float), pa, pb))
         return out
 
 
