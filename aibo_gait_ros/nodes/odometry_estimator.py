@@ -81,8 +81,8 @@ class OdometryEstimatorNode(Node):
             corrected by the feet's low-passed disagreement (``blend``; core OdometryConfig).
         calibration_file (str, ''): a calibration YAML (``aibo-gait calibrate-odometry``, or
             written by hand); when set, its odom_source, heading_source, gains (also of the
-            executed turn rate) and step noise replace the parameters above and the twist
-            covariance.
+            executed turn rate), cross terms, slip table and step noise replace the parameters
+            above and the twist covariance.
         odom_rate (float, 0.0): Hz (message time) at which ``odom`` is published; 0: every
             ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
             step's twist; each step's measurement replaces that prediction.
@@ -150,7 +150,8 @@ class OdometryEstimatorNode(Node):
             self.get_logger().info(
                 f'calibration {calibration}: {cal.gait} on {cal.robot or "?"}, gains '
                 f'{", ".join(f"{v:.3f}" for v in cal.scale)}, cross '
-                f'{", ".join(f"{v:.3f}" for v in cal.cross)}, heading {cal.heading_source}')
+                f'{", ".join(f"{v:.3f}" for v in cal.cross)}, {len(cal.slip_table)} slip-table '
+                f'entries, odom from {cal.odom_source}, heading {cal.heading_source}')
         self._odom_rate = float(p('odom_rate', 0.0).value)
         if self._odom_rate < 0:
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')
