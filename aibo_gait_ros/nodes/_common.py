@@ -9,7 +9,9 @@ wheels, so it is spun with ``spin_once`` in a loop, which fires them (steady and
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 from functools import partial
 from typing import Callable, Sequence
 
@@ -33,6 +35,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     and exit code 2 instead of a traceback.
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    _quiet_sigint()
     rclpy.init(args=args)
     node = None
     try:
@@ -81,6 +84,18 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         print(exit_reason[1], file=sys.stderr)
         return exit_reason[0]
     return 0
+
+
+def _quiet_sigint() -> None:
+    """SIGINT shuts the node down through rclpy's own handler only (it shuts the context down,
+    and the spin ends with ExternalShutdownException), not also as a KeyboardInterrupt raised
+    inside whatever callback runs at that moment: the EventsExecutor logs that as ``[FATAL]
+    Exception in 'subscriptions' callback:`` with an empty message, which every node of every
+    learn run printed when the supervisor stopped it. A handler the program set itself (not
+    Python's default) is left alone."""
+    if (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+        signal.signal(signal.SIGINT, lambda signum, frame: None)
 
 
 class StartGate:

@@ -61,3 +61,50 @@ def test_ctrl_c_inside_a_constructor_is_a_clean_shutdown(domain_id, tmp_path):
                        cwd=tmp_path)      # the installed package, not the checkout's sources
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'Traceback' not in r.stderr
+
+
+_BUSY = '''
+import sys, time
+from rclpy.node import Node
+from aibo_gait_ros.nodes._common import run_node
+
+class Busy(Node):
+    """Inside a callback almost all the time: 45 ms of work every 50 ms."""
+    def __init__(self):
+        super().__init__('busy')
+        self.create_timer(0.05, self.work)
+        print('ready', flush=True)
+    def work(self):
+        t = time.monotonic()
+        while time.monotonic() - t < 0.045:
+            pass
+
+sys.exit(run_node(Busy, sys.argv))
+'''
+
+
+@pytest.mark.parametrize('executor', ['events', 'single_threaded'])
+def test_sigint_inside_a_callback_exits_without_a_fatal_log(domain_id, tmp_path, executor):
+    """SIGINT while a callback runs (what the supervisor sends at the end of every learn run):
+    exit 0, and no "[FATAL] Exception in 'timers' callback" (the EventsExecutor's log of a
+    KeyboardInterrupt raised inside the callback, printed by every node of every fresh run
+    before run_node left SIGINT to rclpy's handler alone) and no traceback."""
+    import signal
+    import subprocess
+    import sys
+
+    import harness
+    proc = subprocess.Popen([sys.executable, '-c', _BUSY, '--ros-args', '-p',
+                             f'executor:={executor}'], env=harness.ros_env(domain_id),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)      # the installed package, not the checkout's
+    try:
+        assert proc.stdout.readline().strip() == 'ready'
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert 'FATAL' not in err and 'Traceback' not in err, err
