@@ -75,13 +75,7 @@ class Forearms:
               ) -> np.ndarray:
         """(vx, vy) m/s over frames (T,): ``front`` (T, 2, 3) angles, the hind switches (T,).
         NaN without a frame pair whose diagonal hind switch is closed in both frames."""
-        moved = np.zeros(2)
-        time = 0.0
-        for dt, pa, pb in self._pairs(stamps, front, hind_left, hind_right):
-            for j in range(len(dt)):       # pair by pair: the same sums as session 7's code
-                moved -= pb[j] - pa[j]
-                time += dt[j]
-        return moved / time if time > 0.0 else np.full(2, math.nan)
+        return _speed(self._pairs(stamps, front, hind_left, hind_right))
 
     def contacts(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
                  hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool],
@@ -91,19 +85,20 @@ class Forearms:
         fixed in the lower leg over each frame pair, as in :meth:`speed`) as the
         ``trimmed_mean`` over the pairs gated by the diagonal hind switch, the point's
         time-mean position (2,) and the pairs' time (s; 0 and NaN without a pair)."""
-        out = []
-        for dt, pa, pb in self._pairs(stamps, front, hind_left, hind_right):
-            time = float(dt.sum())
-            if time > 0.0:
-                mid = (0.5 * (pa + pb) * dt[:, None]).sum(axis=0) / time
-                out.append((trimmed_mean((pb - pa) / dt[:, None], trim), mid, time))
-            else:
-                out.append((np.full(2, math.nan), np.full(2, math.nan), 0.0))
-        return out
+        return _contacts(self._pairs(stamps, front, hind_left, hind_right), trim)
+
+    def measure(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
+                hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool],
+                trim: float = 0.2
+                ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, float]]]:
+        """:meth:`speed` and :meth:`contacts` of the same frames, from one pass of the
+        kinematics over the gated frame pairs (the odometry estimator's call per step)."""
+        pairs = self._pairs(stamps, front, hind_left, hind_right)
+        return _speed(pairs), _contacts(pairs, trim)
 
     def _pairs(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
                hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]
-               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+               ) -> _Pairs:
         """Per front leg (FRONT_LEGS order), over the frame pairs (t, t+1) whose diagonal hind
         switch is closed in both frames: Δt (n,) and the body-frame (x, y) of the cowling point
         c_t at t and at t+1, (n, 2) each (c_t held fixed in the lower leg over the pair)."""
@@ -127,10 +122,29 @@ class Forearms:
         return out
 
 
-def _front_angles(joints: np.ndarray) -> np.ndarray:
-    """(..., 2, 3) front-leg angles (FRONT_LEGS order) of (..., 12) angles in JOINT_NAMES order."""
-    first = [JOINT_NAMES.index(f'{leg}_{JOINTS[0]}') for leg in FRONT_LEGS]
-    return np.stack([joints[..., i:i + 3] for i in first], axis=-2)
+_Pairs = list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _speed(pairs: _Pairs) -> np.ndarray:
+    moved = np.zeros(2)
+    time = 0.0
+    for dt, pa, pb in pairs:
+        for j in range(len(dt)):       # pair by pair: the same sums as session 7's code
+            moved -= pb[j] - pa[j]
+            time += dt[j]
+    return moved / time if time > 0.0 else np.full(2, math.nan)
+
+
+def _contacts(pairs: _Pairs, trim: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    out = []
+    for dt, pa, pb in pairs:
+        time = float(dt.sum())
+        if time > 0.0:
+            mid = (0.5 * (pa + pb) * dt[:, None]).sum(axis=0) / time
+            out.append((trimmed_mean((pb - pa) / dt[:, None], trim), mid, time))
+        else:
+            out.append((np.full(2, math.nan), np.full(2, math.nan), 0.0))
+    return out
 
 
 def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
@@ -144,5 +158,5 @@ def forearm_speed(kinematics: LegKinematics, stamps: np.ndarray | list[float],
     if q.shape != (len(t), len(JOINT_NAMES)) or g.shape != (len(t), len(LEGS)):
         raise ValueError(f'joints must be ({len(t)}, {len(JOINT_NAMES)}) and paws '
                          f'({len(t)}, {len(LEGS)}), got {q.shape} and {g.shape}')
-    return Forearms(kinematics).speed(t, _front_angles(q), g[:, LEGS.index('lh')],
-                                      g[:, LEGS.index('rh')])
+    front = np.stack([leg_angles(row, FRONT_LEGS) for row in q])
+    return Forearms(kinematics).speed(t, front, g[:, LEGS.index('lh')], g[:, LEGS.index('rh')])

@@ -789,7 +789,8 @@ class OdometryEstimator:
 
     def __init__(self, config: OdometryConfig | None = None, forearms=None) -> None:
         """``forearms``: a :class:`~aibo_gait_ros.core.forearm_odometry.Forearms` (anything
-        with its ``speed``) to measure ``measured_forearm`` from the frames' front angles."""
+        with its ``measure``) to measure ``measured_forearm`` and ``measured_rigid`` from the
+        frames' front angles."""
         self.config = config or OdometryConfig()
         self._forearms = forearms
         self._pending: dict[int, _Pending] = {}
@@ -1060,11 +1061,11 @@ class OdometryEstimator:
             if all(f is not None for f in fronts):
                 # gated by the raw switches: with the debounced ones (2 frames) the ERS-7 start
                 # gait's steps read 0.20 m/s instead of 0.25, against a true 0.29
-                front, raw_l, raw_r = np.array(fronts), raw_lw[off:off + n], raw_rw[off:off + n]
-                forearm = np.array([*self._forearms.speed(ts, front, raw_l, raw_r), math.nan])
-                rigid = self._rigid(ts, pl, pr, runs_l, runs_r,
-                                    self._forearms.contacts(ts, front, raw_l, raw_r,
-                                                            cfg.rigid_trim))
+                speed, contacts = self._forearms.measure(
+                    ts, np.array(fronts), raw_lw[off:off + n], raw_rw[off:off + n],
+                    cfg.rigid_trim)
+                forearm = np.array([*speed, math.nan])
+                rigid = self._rigid(ts, pl, pr, runs_l, runs_r, contacts)
             worst = max(sl.switches, sr.switches)
             if not reason and worst > cfg.max_contact_switches:
                 side = 'left' if sl.switches >= sr.switches else 'right'

@@ -254,7 +254,8 @@ def calibrate(robot: str, gait: Any, *, seeds: Sequence[int] = (1, 2, 3),
                             for tr in trials)
     return fit_calibration(samples, robot=robot, gait=getattr(gait, 'gait_id', str(gait)),
                            odom_source=odom_source, heading_source=heading_source,
-                           cross=cross, table=table, truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
+                           cross=cross, table=table,
+                           truth=f'simulator ground truth, {len(MOTIONS)} walks of {seconds:g} s '
                                  f'on seeds {" ".join(str(s) for s in seeds)}')
 
 
