@@ -4,8 +4,9 @@
 Calibrates the odometry estimator's ``odom`` for one gait on the simulator: walks the gait
 forward, sideways and turning (core.odometry_calibration.MOTIONS, 8 s each, sensor noise on)
 on the training seeds, fits per-axis gains, cross terms, a slip table and the step noise
-against the simulator's ground truth, checks them on a held-out seed (0 unless it is a training seed), and writes the YAML
-that the odometry_estimator loads with ``-p calibration_file:=FILE``. A real robot's
+against the simulator's ground truth (core.odometry_calibration.calibrate), checks them on a
+held-out seed (0 unless it is a training seed), and writes the YAML that the
+odometry_estimator loads with ``-p calibration_file:=FILE``. A real robot's
 calibration is the same file written by hand from tape-measured walks (README).
 """
 from __future__ import annotations
@@ -49,9 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.bench.odometry import evaluate_trial
     from aibo_gait_ros.cli_evaluate import default_gait
-    from aibo_gait_ros.core.odometry_calibration import (MOTIONS, calibration_walks,
-                                                         fit_calibration, merge_samples,
-                                                         save_calibration, step_samples)
+    from aibo_gait_ros.core.odometry_calibration import (MOTIONS, calibrate, calibration_walks,
+                                                         save_calibration)
     from aibo_gait_ros.core.schema import load_gait
     if not args.seconds > 2.0:
         print('aibo-gait calibrate-odometry: --seconds must be > 2 (1 s is skipped)',
@@ -59,16 +59,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         gait = load_gait(args.gait or default_gait(args.robot))
-        trials = calibration_walks(args.robot, gait, seeds=args.seeds, seconds=args.seconds)
-        samples = merge_samples(step_samples(t, odom_source=args.odom_source)
-                                for t in trials)
-        cal = fit_calibration(samples, robot=args.robot, gait=gait.gait_id,
-                              odom_source=args.odom_source, cross=args.cross,
-                              table=args.table,
-                              heading_source=args.heading_source,
-                              truth=f'simulator ground truth, {len(MOTIONS)} walks of '
-                                    f'{args.seconds:g} s on seeds '
-                                    f'{" ".join(map(str, args.seeds))}')
+        cal = calibrate(args.robot, gait, seeds=args.seeds, seconds=args.seconds,
+                        odom_source=args.odom_source, heading_source=args.heading_source,
+                        cross=args.cross, table=args.table)
         out = save_calibration(cal, args.out or Path(f'odometry_{gait.gait_id}.yaml'))
         held = next(s for s in range(0, 1000) if s not in args.seeds)
         checks = calibration_walks(args.robot, gait, seeds=[held], seconds=args.seconds)

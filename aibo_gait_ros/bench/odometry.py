@@ -25,8 +25,8 @@ low-passed disagreement with it) and, so the comparison stays fair, ``forward_ca
 executed request with gains fitted the same way), and ``rigid_cal`` (the rigid fit with gains
 and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y), ``exact_table`` and
 ``rigid_table`` (gains, cross terms and the slip table of OdometryConfig.slip_table: each
-calibration walk's remaining error, added near its executed request). The slippery runs use the normal carpet's
-calibration (a team calibrates on its carpet, then the carpet changes).
+calibration walk's remaining error, added near its executed request). The slippery runs use
+the normal carpet's calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
 than forward odometry on the slippery carpet.
