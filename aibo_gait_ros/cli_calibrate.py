@@ -49,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.bench.odometry import evaluate_trial
-    from aibo_gait_ros.cli_evaluate import default_gait
+    from aibo_gait_ros.core.paths import default_gait
     from aibo_gait_ros.core.odometry_calibration import (MOTIONS, calibrate, calibration_walks,
                                                          save_calibration)
     from aibo_gait_ros.core.schema import load_gait

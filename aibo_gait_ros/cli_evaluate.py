@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from aibo_gait_ros.core.paths import config_dir
+from aibo_gait_ros.core.paths import default_gait
 from aibo_gait_ros.core.requests import SCENARIOS, make_scenario
 from aibo_gait_ros.core.schema import load_gait
 
@@ -26,11 +26,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seconds', type=float, default=5.0)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--json', action='store_true', help='print one JSON object')
-
-
-def default_gait(robot: str) -> Path:
-    name = 'ers7_initial' if robot == 'ers7' else 'ers210_table1_initial'
-    return config_dir() / 'gaits' / f'{name}.yaml'
 
 
 def run(args: argparse.Namespace) -> int:

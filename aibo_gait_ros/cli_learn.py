@@ -173,7 +173,7 @@ class Progress:
 
 def final_evaluation(opts: LearnOptions, out: Path, repeats: int) -> dict:
     """Start and best gait re-evaluated on fresh seeds without ROS (ground-truth speeds)."""
-    from aibo_gait_ros.cli_evaluate import default_gait
+    from aibo_gait_ros.core.paths import default_gait
     from aibo_gait_ros.core.evaluate import evaluate_gait
     from aibo_gait_ros.core.requests import make_scenario
     from aibo_gait_ros.core.schema import load_gait

@@ -1,6 +1,8 @@
 """Benchmark: does the proprioceptive fitness rank gaits as ground truth does? (issue 6)
 
-``n`` random perturbations of the ERS-7 starting gait (``config/gaits/ers7_initial.yaml``),
+``n`` random perturbations of a starting gait (the robot's own, core.paths.default_gait: the
+ERS-7's ``config/gaits/ers7_initial.yaml`` by default; ``-o robot=ers210`` walks the paper's
+Table 1 initial gait on the ERS-210; ``-o gait=FILE`` any other),
 each gene moved by U(−r, r) with the schema's mutation radius r (eq. 9) and clipped to the
 bounds, walk the forward experiment ("as fast as possible", 5 s, 2 s ignored) on the
 simulator. For each odometry choice (swing, exact) the Spearman rank correlation is reported
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,7 +27,7 @@ from aibo_gait_ros.core.evaluate import (as_fast_as_possible, run_trial, truth_s
                                          truth_speed)
 from aibo_gait_ros.core.evolution import mutate
 from aibo_gait_ros.core.fitness import FitnessConfig
-from aibo_gait_ros.core.paths import config_dir
+from aibo_gait_ros.core.paths import default_gait
 from aibo_gait_ros.core.robot import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
 
@@ -57,10 +60,12 @@ def spearman(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
 
 
 def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
-        ignore: float = 2.0, scale: float = 1.0) -> dict[str, Any]:
-    """Evaluate ``n`` perturbations (radius × ``scale``); the JSON of the benchmark."""
+        ignore: float = 2.0, scale: float = 1.0, gait: str = '') -> dict[str, Any]:
+    """Evaluate ``n`` perturbations (radius × ``scale``) of ``gait`` (a YAML file; default the
+    robot's start gait); the JSON of the benchmark."""
     schema = load_schema()
-    start = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
+    gait_file = Path(gait) if gait else default_gait(robot)
+    start = load_gait(gait_file)
     g0 = start.as_array(schema)
     rng = np.random.default_rng(seed)
     cfg = FitnessConfig(transition=ignore, assess=seconds - ignore)
@@ -68,8 +73,7 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
     t0 = time.perf_counter()
     for k in range(n):
         genes = g0 if k == 0 else schema.clip(mutate(g0, schema.radius * scale, rng))
-        gait = gait_from_array(genes, f'perturbation{k}', schema)
-        trial = run_trial(robot, gait, seconds=seconds, request=as_fast_as_possible(robot),
+        trial = run_trial(robot, gait_from_array(genes, f'perturbation{k}', schema), seconds=seconds, request=as_fast_as_possible(robot),
                           seed=seed + k, fitness=cfg, fitness_odometry=CHOICES)
         i0, i1 = int(round(ignore / FRAME_DT)), int(round(seconds / FRAME_DT))
         row: dict[str, Any] = {
@@ -89,6 +93,7 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
            for k in rows[0] if not k.startswith('status') and k != 'fell'}
     out: dict[str, Any] = {
         'benchmark': 'fitness-validity', 'n': n, 'seed': seed, 'robot': robot,
+        'gait': gait_file.stem,
         'seconds': seconds, 'ignore': ignore, 'radius_scale': scale,
         'wall_seconds': wall, 'fell': int(sum(r['fell'] for r in rows)),
         'speed_truth_range': [float(np.nanmin(col['speed_truth'])),
@@ -114,7 +119,8 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
 
 
 def summary(result: dict[str, Any]) -> str:
-    lines = [f'{result["n"]} perturbations of ers7_initial, true forward speed '
+    lines = [f'{result["n"]} perturbations of {result.get("gait", "ers7_initial")} on the '
+             f'{result.get("robot", "ers7")}, true forward speed '
              f'{result["speed_truth_range"][0]:.3f}..{result["speed_truth_range"][1]:.3f} m/s, '
              f'{result["fell"]} fell, {result["wall_seconds"]:.0f} s']
     for c in CHOICES:

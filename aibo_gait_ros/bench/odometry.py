@@ -28,8 +28,11 @@ and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y), ``e
 calibration walk's remaining error, added near its executed request). The slippery runs use
 the normal carpet's calibration (a team calibrates on its carpet, then the carpet changes).
 
-Goals (issue 5): exact ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better
-than forward odometry on the slippery carpet.
+Goals (issue 5): ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better than
+forward odometry on the slippery carpet. Each run states them twice: ``goal_met`` for the
+uncalibrated exact variant (what ``odom`` publishes without a calibration file) and
+``goal_met_calibrated`` for :data:`CALIBRATED_DEFAULT`, what ``odom`` publishes with the file
+``aibo-gait calibrate-odometry`` writes by default.
 """
 from __future__ import annotations
 
@@ -50,6 +53,9 @@ from aibo_gait_ros.core.schema import load_gait
 VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm', 'rigid')
 CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal', 'exact_table',
               'rigid_table')
+#: the calibrated variant that ``aibo-gait calibrate-odometry``'s defaults produce (odom_source
+#: rigid, cross terms, slip table): the odometry a team localizes with
+CALIBRATED_DEFAULT = 'rigid_table'
 
 #: (name, robot, gait file stem, request (m/s, m/s, rad/s), sliding friction or None, kind)
 RUNS = (
@@ -235,6 +241,9 @@ def run(seconds: float = 8.0, seeds: tuple[int, ...] | list[int] = (0, 4, 8),
                     r[v]['better_than_forward'] = bool(ex is not None and fw is not None
                                                        and ex < fw)
         r['goal_met'] = r['exact']['goal_met']
+        if CALIBRATED_DEFAULT in r:
+            cal = r[CALIBRATED_DEFAULT]
+            r['goal_met_calibrated'] = cal['goal_met'] and cal.get('better_than_forward', True)
         if friction is not None:
             r['better_than_forward'] = r['exact']['better_than_forward']
         runs[name] = r
@@ -257,7 +266,9 @@ def summary(result: dict[str, Any]) -> str:
                          f'{e.get("heading_error_deg_per_m", math.nan):5.1f}'
                          + (f'({h:3.0f}%)' if h is not None else '      '))
         lines.append(f'{name:28s} {r["kind"]:9s} ' + ' '.join(f'{c:>17s}' for c in cells)
-                     + f'  goal {"met" if r["goal_met"] else "MISSED"}'
+                     + f'  goal: exact {"met" if r["goal_met"] else "MISSED"}'
+                     + (f', calibrated {"met" if r["goal_met_calibrated"] else "MISSED"}'
+                        if 'goal_met_calibrated' in r else '')
                      + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
                                for v in ('exact_cal', 'exact_blend', 'rigid_cal', 'rigid_table')
                                if v in r))

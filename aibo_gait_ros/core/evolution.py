@@ -99,7 +99,7 @@ def select_parents(fitnesses: np.ndarray, rng: np.random.Generator) -> tuple[int
     """Two parents drawn independently, each with probability f_i / Σf (uniform if Σf = 0)."""
     f = np.asarray(fitnesses, dtype=float)
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
-        raise OptimizerError(f'fitnesses must be a non-empty 1-D array of finite values >= 0')
+        raise OptimizerError('fitnesses must be a non-empty 1-D array of finite values >= 0')
     total = f.sum()
     # section 3: "the ratio of an individual fitness to the overall fitness of the whole
     # population is interpreted as the probability that [it] is the best one"

@@ -62,7 +62,7 @@ import numpy as np
 
 from aibo_gait_ros.core.asktell import (
     BatchOptimizer, Candidate, CandidateLike, Optimizer, OptimizerResult, _jsonable,
-    _settings_from_dict, check_bounds, settings_from_kwargs,
+    _settings_from_dict, settings_from_kwargs,
 )
 from aibo_gait_ros.core.errors import CandidateError, OptimizerError
 from aibo_gait_ros.core.evolution import PaperEvolution, PaperSettings

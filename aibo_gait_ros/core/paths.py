@@ -37,3 +37,10 @@ def share_dir() -> Path:
 def config_dir() -> Path:
     """The ``config/`` directory (schema, gaits, robots)."""
     return share_dir() / 'config'
+
+
+def default_gait(robot: str) -> Path:
+    """The start gait of ``robot``: the ERS-7's hand-tuned set, or Table 1's initial set of the
+    paper (ERS-210)."""
+    name = 'ers7_initial' if robot == 'ers7' else 'ers210_table1_initial'
+    return config_dir() / 'gaits' / f'{name}.yaml'

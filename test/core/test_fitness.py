@@ -420,7 +420,6 @@ def test_a_stream_that_never_arrived_does_not_time_out():
     robot.run_until(12.5)
     assert a.never_seen == []
     robot.run_until(robot.stamp() + 0.1, imu_lag=10 ** 9)
-    res = []
     for _ in range(60):
         robot.run_until(robot.stamp() + 0.1, imu_lag=10 ** 9)
         if robot.results:

@@ -4,10 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from aibo_gait_ros.bench import fitness_validity
 from aibo_gait_ros.bench.fitness_validity import spearman
 from aibo_gait_ros.bench.odometry import run_one
-from aibo_gait_ros.core.evaluate import run_trial
-from aibo_gait_ros.core.paths import config_dir
+from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
+from aibo_gait_ros.core.fitness import FitnessConfig
+from aibo_gait_ros.core.paths import config_dir, default_gait
 from aibo_gait_ros.core.schema import load_gait
 
 
@@ -56,3 +58,21 @@ def test_walk_across_the_field_end_keeps_assessing():
         assert r.status == 'ok' and r.valid and r.steps_assessed >= 3
         assert r.window_start >= releases[0] + 2.0 - 1e-6      # transition after the release
         assert r.window_end == pytest.approx(r.window_start + 3.0, abs=1e-6)
+
+
+def test_fitness_validity_perturbs_the_robots_own_start_gait():
+    """`bench fitness-validity -o robot=ers210` perturbs the paper's Table 1 initial gait, not
+    the ERS-7's: its unperturbed first row walks exactly as that gait walks alone (the same
+    simulator seed), and the ERS-7's start gait on the same robot (what the benchmark walked
+    before) walks measurably differently."""
+    res = fitness_validity.run(n=1, seed=0, robot='ers210')
+    assert res['gait'] == 'ers210_table1_initial'
+    trial = run_trial('ers210', load_gait(default_gait('ers210')), seconds=5.0,
+                      request=as_fast_as_possible('ers210'), seed=0,
+                      fitness=FitnessConfig(transition=2.0, assess=3.0), fitness_odometry=())
+    assert res['rows'][0]['speed_truth'] == pytest.approx(
+        float(truth_speed(trial, 250, 625)[0]), abs=1e-9)
+    ers7 = run_trial('ers210', load_gait(default_gait('ers7')), seconds=5.0,
+                     request=as_fast_as_possible('ers210'), seed=0,
+                     fitness=FitnessConfig(transition=2.0, assess=3.0), fitness_odometry=())
+    assert abs(res['rows'][0]['speed_truth'] - float(truth_speed(ers7, 250, 625)[0])) > 1e-3
