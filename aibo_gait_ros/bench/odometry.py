@@ -270,7 +270,7 @@ def summary(result: dict[str, Any]) -> str:
                      + (f', calibrated {"met" if r["goal_met_calibrated"] else "MISSED"}'
                         if 'goal_met_calibrated' in r else '')
                      + ''.join(f' ({v} {"met" if r[v]["goal_met"] else "MISSED"})'
-                               for v in ('exact_cal', 'exact_blend', 'rigid_cal', 'rigid_table')
+                               for v in ('exact_cal', 'exact_blend', 'rigid_cal')
                                if v in r))
     lines.append(f'mean over seeds {result["seeds"]}'
                  + (f'; calibrated variants fitted on seeds {result["calibration_seeds"]}'
