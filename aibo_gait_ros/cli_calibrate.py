@@ -1,13 +1,31 @@
 """aibo-gait calibrate-odometry [--robot R] [--gait FILE] [--seeds 1 2 3] [--odom-source S]
-[--no-cross] [--no-slip-table] [--out FILE]
+[--no-cross] [--no-slip-table] [--out FILE] [--walks WALKS.yaml]
 
 Calibrates the odometry estimator's ``odom`` for one gait on the simulator: walks the gait
 forward, sideways and turning (core.odometry_calibration.MOTIONS, 8 s each, sensor noise on)
 on the training seeds, fits per-axis gains, cross terms, a slip table and the step noise
 against the simulator's ground truth (core.odometry_calibration.calibrate), checks them on a
 held-out seed (0 unless it is a training seed), and writes the YAML that the
-odometry_estimator loads with ``-p calibration_file:=FILE``. A real robot's
-calibration is the same file written by hand from tape-measured walks (README).
+odometry_estimator loads with ``-p calibration_file:=FILE``.
+
+A real robot: ``--walks WALKS.yaml`` fits the same file from walks the robot really made, with
+no simulator. Run the odometry_estimator with ``-p step_log:=walk1.jsonl`` while the robot
+walks one motion, measure where it ended (tape measure, floor marks, an overhead camera), and
+list the walks (core.odometry_calibration.load_walks)::
+
+    robot: ers7
+    gait: my_gait
+    walks:
+      - log: walk1.jsonl          # relative to this file
+        moved: [2.05, 0.15, 0.05] # end pose in the start pose's frame: x m, y m, turn rad
+      - log: walk2.jsonl
+        moved: [0.02, 1.10, 0.40]
+        from: 3.0                 # optional: only the steps inside [from, to] (s, log stamps)
+        to: 11.0
+
+Each walk is one sample: its mean measured twist against the constant twist that ends at
+``moved`` (the robot stands still before and after, or ``from``/``to`` cut the stretch that
+was measured). Walk at least forward, both sideways and both turns, as the simulator does.
 """
 from __future__ import annotations
 
@@ -45,9 +63,51 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seconds', type=float, default=8.0, help='length of each walk (s)')
     p.add_argument('--out', type=Path, default=None,
                    help='calibration file (default: odometry_<gait>.yaml in the cwd)')
+    p.add_argument('--walks', type=Path, default=None, metavar='FILE',
+                   help="calibrate from a real robot's measured walks (step logs and where it "
+                        "ended, see above) instead of simulated ones")
+
+
+def _run_walks(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from aibo_gait_ros.core.odometry import linear_calibration
+    from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, load_walks,
+                                                         save_calibration, walk_samples)
+    try:
+        labels, walks, problems = load_walks(args.walks)
+        for line in problems:
+            print(f'aibo-gait calibrate-odometry: {line}', file=sys.stderr)
+        robot = labels['robot'] or args.robot
+        gait = labels['gait'] or (args.gait.stem if args.gait else 'gait')
+        cal = calibrate_from_walks(walks, robot=robot, gait=gait, odom_source=args.odom_source,
+                                   heading_source=args.heading_source, cross=args.cross,
+                                   table=args.table,
+                                   truth=f'{len(walks)} measured walks ({args.walks.name})')
+        out = save_calibration(cal, args.out or Path(f'odometry_{gait}.yaml'))
+    except AiboGaitError as exc:
+        print(f'aibo-gait calibrate-odometry: {exc}', file=sys.stderr)
+        return 2
+    cfg = cal.apply()
+    print(f'{gait} on {robot}: {len(walks)} walks, {cal.steps} steps; gains '
+          f'{" ".join(f"{v:.3f}" for v in cal.scale)}, cross terms '
+          f'{" ".join(f"{v:+.3f}" for v in cal.cross)}, {len(cal.slip_table)} slip-table '
+          f'entries ({args.odom_source})')
+    print('each walk, mean twist (x m/s, y m/s, theta rad/s): measured -> with the gains and '
+          'cross terms | truth (the slip table holds the rest)')
+    for w in walks:
+        mean, _ = walk_samples(w, odom_source=args.odom_source)
+        m, t = mean['measured'][0], mean['truth'][0]
+        c = linear_calibration(cfg, m)
+        fmt = (lambda v: ' '.join(f'{x:+.3f}' for x in np.asarray(v)))
+        print(f'  {w.name}: {fmt(m)} -> {fmt(c)} | {fmt(t)}')
+    print(f'wrote {out}')
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.walks is not None:
+        return _run_walks(args)
     from aibo_gait_ros.bench.odometry import evaluate_trial
     from aibo_gait_ros.core.paths import default_gait
     from aibo_gait_ros.core.odometry_calibration import (MOTIONS, calibrate, calibration_walks,

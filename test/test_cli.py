@@ -114,3 +114,48 @@ def test_calibrate_odometry_writes_a_rigid_calibration_with_cross_terms_and_a_sl
     assert r.returncode == 0, r.stderr
     cal = load_calibration(plain)
     assert cal.odom_source == 'exact' and cal.cross == (0.0, 0.0, 0.0) and not cal.slip_table
+
+
+def test_calibrate_odometry_from_measured_walks(tmp_path):
+    """--walks: simulated walks written as the node's step logs (one cut mid-line, as by a
+    crash) and their end poses in a walks file; the command fits exactly what the core's
+    calibrate_from_walks fits on the same walks (no simulator involved), names the cut line,
+    and a file with two walks ends with a one-line reason."""
+    sys.path.insert(0, str(Path(__file__).parent / 'core'))
+    from test_odometry_calibration import _sim_walk
+
+    from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
+                                                         load_calibration, step_record)
+    from aibo_gait_ros.core.paths import default_gait
+    from aibo_gait_ros.core.schema import load_gait
+    trials = calibration_walks('ers7', load_gait(default_gait('ers7')), seeds=(101,),
+                               seconds=4.0)
+    walks = [_sim_walk(t, name=f'{k} (walk{k}.jsonl)') for k, t in enumerate(trials)]
+    entries = []
+    for k, (t, w) in enumerate(zip(trials, walks)):
+        text = ''.join(json.dumps(step_record(s)) + '\n' for s in t.steps)
+        if k == 0:
+            text += text.splitlines()[-1][:30]         # a last line cut off
+        (tmp_path / f'walk{k}.jsonl').write_text(text)
+        entries.append({'log': f'walk{k}.jsonl', 'moved': list(w.moved), 'from': 1.0})
+    (tmp_path / 'walks.yaml').write_text(yaml.safe_dump(
+        {'robot': 'ers7', 'gait': 'ers7_initial', 'walks': entries}))
+    out = tmp_path / 'cal.yaml'
+    r = run('calibrate-odometry', '--walks', str(tmp_path / 'walks.yaml'), '--out', str(out))
+    assert r.returncode == 0, r.stderr
+    assert 'walk0.jsonl:' in r.stderr and 'skipped' in r.stderr
+    cal = load_calibration(out)
+    core = calibrate_from_walks(walks, robot='ers7', gait='ers7_initial', odom_source='rigid',
+                                cross=True, table=True)
+    assert (cal.robot, cal.gait, cal.odom_source, cal.steps) == (
+        'ers7', 'ers7_initial', 'rigid', core.steps)
+    for f in ('scale', 'cross', 'twist_variance'):
+        assert getattr(cal, f) == getattr(core, f), f
+    assert cal.slip_table == core.slip_table and len(cal.slip_table) == len(walks)
+    assert f'{len(walks)} walks' in r.stdout and 'wrote' in r.stdout
+    (tmp_path / 'two.yaml').write_text(yaml.safe_dump({'walks': entries[:2]}))
+    r = run('calibrate-odometry', '--walks', str(tmp_path / 'two.yaml'),
+            '--out', str(tmp_path / 'x.yaml'))
+    assert r.returncode == 2 and not (tmp_path / 'x.yaml').exists()
+    assert r.stderr.strip().splitlines()[-1] == (
+        'aibo-gait calibrate-odometry: calibration needs at least 3 walks, got 2')

@@ -16,6 +16,12 @@ odometry: walk the gait forward, sideways and turning, measure where the robot r
   then :func:`fit_calibration`.
 * :func:`save_calibration` / :func:`load_calibration` — a small YAML file (the odometry node's
   ``calibration_file``), :meth:`OdometryCalibration.apply` — an :class:`OdometryConfig` with it.
+* A real robot's walks: the odometry node writes every step to a JSON-lines file (its
+  parameter ``step_log``; :func:`step_record` / :func:`read_step_log`); a walks file names
+  each walk's log and where the robot really went, tape-measured (:func:`load_walks`), and
+  :func:`calibrate_from_walks` fits the same calibration from them (``aibo-gait
+  calibrate-odometry --walks FILE``). Each walk counts as one sample: its mean measured twist
+  against the constant twist that ends at the measured pose (:func:`constant_twist`).
 
 A calibration belongs to one robot, one gait and one carpet. No rclpy here.
 """
@@ -31,8 +37,8 @@ import numpy as np
 import yaml
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.odometry import (OdometryConfig, calibrated_twist, linear_calibration,
-                                         step_speeds)
+from aibo_gait_ros.core.odometry import (OdometryConfig, StepResult, calibrated_twist,
+                                         linear_calibration, step_speeds)
 
 #: The walks of :func:`calibrate`, as fractions of the robot's "as fast as possible" forward
 #: speed (x, y) and rad/s (θ): forward, both sideways, both turns, two curves, a diagonal.
@@ -184,6 +190,15 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
     if table:
         cal = dataclasses.replace(cal, slip_table=_slip_table(cal, samples, walk))
     cfg = dataclasses.replace(cal.apply(), heading_blend=heading_blend)
+    return dataclasses.replace(cal, twist_variance=twist_variance(cfg, samples))
+
+
+def twist_variance(cfg: OdometryConfig, samples: dict[str, np.ndarray]
+                   ) -> tuple[float, float, float]:
+    """Σ w·(t − ω̂)² / Σ w per axis: the error variance of ``cfg``'s calibrated twist ω̂ over
+    ``samples`` (heading 'blend' restarts its filter per walk)."""
+    m, t, w = samples['measured'], samples['truth'], samples['duration']
+    walk = samples.get('walk', np.zeros(len(w)))
     est = np.empty_like(m)
     bias, last = 0.0, None
     for i in range(len(w)):
@@ -191,7 +206,7 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
             bias, last = 0.0, walk[i]
         est[i], bias = calibrated_twist(cfg, m[i], samples['executed'][i], bias)
     var = np.sum(w[:, None] * (t - est) ** 2, axis=0) / np.sum(w)
-    return dataclasses.replace(cal, twist_variance=tuple(max(float(v), 1e-8) for v in var))
+    return tuple(max(float(v), 1e-8) for v in var)  # type: ignore[return-value]
 
 
 def _slip_table(cal: OdometryCalibration, samples: dict[str, np.ndarray], walk: np.ndarray
@@ -340,3 +355,183 @@ def load_calibration(path: str | Path) -> OdometryCalibration:
         steps=int(data.get('steps', 0)), truth=str(data.get('truth', '')))
     cal.apply()     # validates source, heading source and gains
     return cal
+
+
+# -- a real robot's walks: step logs and tape-measured poses ---------------------------------
+
+_TRIPLES = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm',
+            'measured_rigid', 'requested', 'executed')
+
+
+def step_record(step: StepResult) -> dict[str, Any]:
+    """One step as a JSON-able dict (a line of the node's ``step_log``); NaN → null."""
+    def num(v: float) -> float | None:
+        return float(v) if math.isfinite(v) else None
+    rec: dict[str, Any] = {'gait_id': step.gait_id, 'step_index': int(step.step_index),
+                           'start': float(step.start), 'end': float(step.end),
+                           'duration': float(step.duration), 'valid': bool(step.valid),
+                           'reason': step.reason}
+    for k in _TRIPLES:
+        rec[k] = [num(float(v)) for v in getattr(step, k)]
+    rec['contact_fraction'] = [num(float(v)) for v in step.contact_fraction]
+    return rec
+
+
+def step_from_record(rec: dict[str, Any]) -> StepResult:
+    """The inverse of :func:`step_record`; raises ValueError/KeyError/TypeError on a bad one."""
+    def arr(key: str, n: int) -> np.ndarray:
+        v = rec.get(key)
+        if v is None:       # a field an older log lacks
+            return np.full(n, math.nan)
+        out = np.array([math.nan if x is None else float(x) for x in v], dtype=float)
+        if out.shape != (n,):
+            raise ValueError(f'{key} must have {n} numbers, got {len(out)}')
+        return out
+    start, end, duration = float(rec['start']), float(rec['end']), float(rec['duration'])
+    if not (math.isfinite(start) and math.isfinite(end) and math.isfinite(duration)):
+        raise ValueError('start, end and duration must be finite')
+    return StepResult(gait_id=str(rec['gait_id']), step_index=int(rec['step_index']),
+                      start=start, end=end, duration=duration, valid=bool(rec['valid']),
+                      reason=str(rec.get('reason', '')),
+                      **{k: arr(k, 3) for k in _TRIPLES},
+                      contact_fraction=arr('contact_fraction', 2))
+
+
+def read_step_log(path: str | Path) -> tuple[list[StepResult], list[str]]:
+    """The steps of a ``step_log`` file, and one line per line it could not read (a log cut
+    off mid-line by a crash keeps every complete step before it)."""
+    import json
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise OdometryError(f'cannot read step log {path}: {exc.strerror or exc}') from None
+    steps: list[StepResult] = []
+    problems: list[str] = []
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            steps.append(step_from_record(json.loads(line)))
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            problems.append(f'{path}:{n}: skipped, not a step record ({exc})')
+    return steps, problems
+
+
+def constant_twist(moved: Sequence[float], seconds: float) -> np.ndarray:
+    """The constant body twist (x, y, θ) that moves the robot by ``moved`` — the end pose
+    (x, y in m, the total turn θ in rad, unwrapped) in the start pose's frame — in ``seconds``.
+    The inverse of :func:`core.odometry._advance`. Raises :class:`OdometryError` when the turn
+    is so close to whole circles that the translation is not determined."""
+    dx, dy, dth = (float(v) for v in moved)
+    if not (seconds > 0 and all(math.isfinite(v) for v in (dx, dy, dth))):
+        raise OdometryError(f'a walk needs a finite end pose and a positive time, got '
+                            f'{list(moved)} in {seconds} s')
+    w = dth / seconds
+    if abs(dth) > 1e-9:
+        s, c = math.sin(dth) / w, (1.0 - math.cos(dth)) / w
+    else:
+        s, c = seconds * (1.0 - dth * dth / 6.0), seconds * dth / 2.0
+    det = s * s + c * c          # the chord of the arc over its length, squared, × T²
+    if det < (0.05 * seconds) ** 2:
+        raise OdometryError(f'a turn of {dth:.2f} rad is too close to whole circles: where '
+                            f'the robot ended says nothing of its speed; end the walk a '
+                            f'half turn earlier or later')
+    return np.array([(s * dx + c * dy) / det, (s * dy - c * dx) / det, w])
+
+
+@dataclass(frozen=True)
+class Walk:
+    """One calibration walk of a real robot: its steps (from the node's ``step_log``) and
+    where it really went over them."""
+
+    name: str
+    steps: tuple[StepResult, ...]
+    moved: tuple[float, float, float]   # m, m, rad (total turn) in the start pose's frame
+
+
+def walk_samples(walk: Walk, *, odom_source: str = 'exact', min_valid: float = 0.8
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """``(mean, per_step)``: the walk as one sample (its duration-weighted mean measured twist
+    and executed request over its valid steps, against the constant twist that ends at
+    ``walk.moved`` over the whole walk, first step start to last step end), and its valid
+    steps each against that same truth (for the step noise). A walk whose valid steps cover
+    less than ``min_valid`` of its time is refused: its invalid steps moved the robot too."""
+    if not walk.steps:
+        raise OdometryError(f'walk {walk.name}: no steps')
+    t0 = min(s.start for s in walk.steps)
+    t1 = max(s.end for s in walk.steps)
+    ok = [s for s in walk.steps
+          if s.valid and s.duration > 0 and np.all(np.isfinite(step_speeds(s, odom_source)))
+          and np.all(np.isfinite(s.executed))]
+    valid_time = sum(s.duration for s in ok)
+    if not ok or valid_time < min_valid * (t1 - t0):
+        raise OdometryError(
+            f'walk {walk.name}: valid {odom_source} steps cover {valid_time:.2f} s of '
+            f'{t1 - t0:.2f} s (at least {100 * min_valid:.0f} % needed)')
+    truth = constant_twist(walk.moved, t1 - t0)
+    m = np.array([step_speeds(s, odom_source) for s in ok], dtype=float)
+    e = np.array([s.executed for s in ok], dtype=float)
+    d = np.array([s.duration for s in ok], dtype=float)
+    per_step = {'measured': m, 'executed': e, 'truth': np.tile(truth, (len(ok), 1)),
+                'duration': d}
+    mean = {'measured': (m * d[:, None]).sum(0)[None] / d.sum(),
+            'executed': (e * d[:, None]).sum(0)[None] / d.sum(),
+            'truth': truth[None], 'duration': np.array([d.sum()])}
+    return mean, per_step
+
+
+def load_walks(path: str | Path) -> tuple[dict[str, str], list[Walk], list[str]]:
+    """Read a walks file: ``robot``, ``gait`` and ``walks``, each a ``log`` (a step_log file,
+    relative to the walks file), ``moved`` ([x m, y m, turn rad]: the end pose in the start
+    pose's frame, the turn unwrapped) and optionally ``from`` / ``to`` (s, the log's stamps:
+    only the steps inside). Returns the labels, the walks and the logs' unreadable lines."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise OdometryError(f'cannot read walks file {path}: {exc}') from None
+    if not isinstance(data, dict) or not isinstance(data.get('walks'), list) \
+            or not data['walks']:
+        raise OdometryError(f'{path}: not a walks file (no "walks" list)')
+    walks: list[Walk] = []
+    problems: list[str] = []
+    for i, w in enumerate(data['walks'], 1):
+        if not isinstance(w, dict) or 'log' not in w or 'moved' not in w:
+            raise OdometryError(f'{path}: walk {i} needs "log" and "moved"')
+        try:
+            moved = tuple(float(v) for v in w['moved'])
+            lo = float(w.get('from', -math.inf))
+            hi = float(w.get('to', math.inf))
+        except (TypeError, ValueError):
+            raise OdometryError(f'{path}: walk {i}: moved must be [x, y, turn] numbers, '
+                                f'from/to numbers') from None
+        if len(moved) != 3:
+            raise OdometryError(f'{path}: walk {i}: moved must be [x, y, turn], got '
+                                f'{w["moved"]}')
+        steps, bad = read_step_log(path.parent / str(w['log']))
+        problems += bad
+        inside = tuple(s for s in steps if s.start >= lo - 1e-9 and s.end <= hi + 1e-9)
+        walks.append(Walk(name=str(w.get('name', f'{i} ({w["log"]})')), steps=inside,
+                          moved=moved))  # type: ignore[arg-type]
+    labels = {'robot': str(data.get('robot', '')), 'gait': str(data.get('gait', ''))}
+    return labels, walks, problems
+
+
+def calibrate_from_walks(walks: Sequence[Walk], *, robot: str, gait: str,
+                         odom_source: str = 'exact', heading_source: str = 'measured',
+                         cross: bool = False, table: bool = False, truth: str = ''
+                         ) -> OdometryCalibration:
+    """:func:`fit_calibration` with one sample per walk (:func:`walk_samples`), at least 3
+    walks; the step noise (``twist_variance``) over the walks' valid steps, each against its
+    walk's constant twist."""
+    if len(walks) < 3:
+        raise OdometryError(f'calibration needs at least 3 walks, got {len(walks)}')
+    pairs = [walk_samples(w, odom_source=odom_source) for w in walks]
+    cal = fit_calibration(merge_samples(p[0] for p in pairs), robot=robot, gait=gait,
+                          odom_source=odom_source, heading_source=heading_source,
+                          cross=cross, table=table,
+                          truth=truth or f'{len(walks)} measured walks')
+    steps = merge_samples(p[1] for p in pairs)
+    return dataclasses.replace(cal, steps=int(len(steps['duration'])),
+                               twist_variance=twist_variance(cal.apply(), steps))

@@ -1,6 +1,7 @@
 """The odometry estimator: proprioceptive odometry from the hind feet (issue 5, DESIGN.md §2–§3)."""
 from __future__ import annotations
 
+import json
 import re
 import sys
 import time
@@ -20,7 +21,7 @@ from aibo_gait_ros.core.forearm_odometry import Forearms
 from aibo_gait_ros.core.kinematics import LegKinematics
 from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstimator,
                                          StepUpdate)
-from aibo_gait_ros.core.odometry_calibration import load_calibration
+from aibo_gait_ros.core.odometry_calibration import load_calibration, step_record
 from aibo_gait_ros.core.robot import LEGS, load_robot
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
 from aibo_gait_ros.nodes._common import (declare_gate_timeout, declare_readers, reliable_qos,
@@ -87,6 +88,9 @@ class OdometryEstimatorNode(Node):
             ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
             step's twist; each step's measurement replaces that prediction.
         frame_id (str, 'odom'), child_frame_id (str, 'base_link'): REP-105 frames of ``odom``.
+        step_log (str, ''): a file to which every published step is appended as one JSON line
+            (core.odometry_calibration.step_record), flushed per step: a real robot's
+            calibration walks for ``aibo-gait calibrate-odometry --walks``. '': none.
         queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of 8 ms frames).
         wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
             once they read ``step_odometry`` (matched) and a ``joint_states`` and a ``foot_contacts``
@@ -156,6 +160,13 @@ class OdometryEstimatorNode(Node):
         if self._odom_rate < 0:
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')
         self._frame_id = p('frame_id', 'odom').value
+        log = p('step_log', '').value
+        self._step_log = None
+        if log:
+            try:
+                self._step_log = open(log, 'a', buffering=1)      # line-buffered
+            except OSError as exc:
+                raise OdometryError(f'step_log {log}: {exc.strerror or exc}') from None
         self._child_frame_id = p('child_frame_id', 'base_link').value
         depth = int(p('queue_depth', 1000).value)
         self._legs = legs
@@ -230,6 +241,8 @@ class OdometryEstimatorNode(Node):
     def _publish(self, updates: list[StepUpdate]) -> None:
         for u in updates:
             self._pub_step.publish(step_result_to_msg(u.step))
+            if self._step_log is not None:
+                self._step_log.write(json.dumps(step_record(u.step)) + '\n')
             if not u.step.valid:
                 self.get_logger().debug(f'step {u.step.step_index} invalid: {u.step.reason}')
         late = self._estimator.late_frames
@@ -237,6 +250,12 @@ class OdometryEstimatorNode(Node):
             self._warn('late', f'{late - self._late} frame(s) arrived after their step was '
                                f'closed (dropped; {late} so far)')
             self._late = late
+
+    def destroy_node(self) -> None:
+        if self._step_log is not None:
+            self._step_log.close()
+            self._step_log = None
+        super().destroy_node()
 
     def _maybe_odom(self, stamp: float) -> None:
         if self._odom_rate > 0 and stamp - self._last_odom < 1.0 / self._odom_rate - 1e-6:

@@ -279,3 +279,139 @@ def test_the_slip_table_survives_the_file_and_a_bad_one_is_refused(tmp_path):
         load_calibration(tmp_path / 'short.yaml')
     with pytest.raises(OdometryError, match='slip_width'):
         OdometryConfig(slip_width=(0.05, 0.0, 0.3))
+
+
+# -- a real robot's walks: step logs and measured end poses -------------------------------
+
+def _sim_walk(trial, skip=1.0, name='w'):
+    """A simulated walk as a real robot's team records it: its steps after ``skip`` s, and
+    where the trunk really went over them (the end pose in the start pose's frame, the turn
+    unwrapped), as a tape measure and a count of turns would give it."""
+    from aibo_gait_ros.bench.odometry import _relative
+    from aibo_gait_ros.core.odometry_calibration import Walk
+    steps = tuple(s for s in trial.steps if s.start >= skip - 1e-9)
+    i0, i1 = trial.frame_at(steps[0].start), trial.frame_at(steps[-1].end)
+    rel = _relative(trial.truth_pose[i0], trial.truth_pose[i1])
+    return Walk(name, steps, (float(rel[0]), float(rel[1]),
+                              float(turned(trial.truth_pose[i0:i1 + 1, 2]))))
+
+
+@pytest.mark.parametrize('twist', [(0.3, 0.0, 0.0), (0.0, -0.15, 0.0), (0.3, 0.1, 0.5),
+                                   (0.2, -0.05, -2.0), (0.0, 0.0, 2.0), (0.25, 0.02, 1e-12)])
+def test_constant_twist_inverts_the_integration(twist):
+    """The twist that ends at the pose core.odometry._advance reaches in 7 s is that twist,
+    for straight walks, curves of 3.5 rad and 14 rad turns alike."""
+    from aibo_gait_ros.core.odometry import _advance
+    from aibo_gait_ros.core.odometry_calibration import constant_twist
+    pose, _ = _advance(np.zeros(3), np.array(twist), 7.0)
+    got = constant_twist((pose[0], pose[1], twist[2] * 7.0), 7.0)
+    np.testing.assert_allclose(got, twist, atol=1e-9)
+
+
+def test_constant_twist_refuses_whole_circles_and_bad_numbers():
+    from aibo_gait_ros.core.odometry_calibration import constant_twist
+    with pytest.raises(OdometryError, match='whole circles'):
+        constant_twist((0.01, 0.0, 4 * math.pi), 8.0)
+    with pytest.raises(OdometryError, match='finite end pose'):
+        constant_twist((math.nan, 0.0, 0.0), 8.0)
+    with pytest.raises(OdometryError, match='positive time'):
+        constant_twist((1.0, 0.0, 0.0), 0.0)
+
+
+def test_step_log_round_trip_keeps_nan_and_skips_a_cut_line(tmp_path):
+    """step_record → JSON line → read_step_log gives the step back (NaN as null and back);
+    a last line cut by a crash and a garbage line are named and skipped, the rest kept."""
+    import json
+
+    from aibo_gait_ros.core.odometry import StepResult
+    from aibo_gait_ros.core.odometry_calibration import read_step_log, step_record
+    nan = np.full(3, math.nan)
+    steps = [StepResult('g1', k, 0.5 * k, 0.5 * k + 0.5, 0.5, k != 1, '' if k != 1 else
+                        'frame_gap: 2 frame(s) missing', np.array([0.2, 0.01, -0.1 * k]),
+                        np.array([0.21, 0.0, 0.0]), np.array([0.22, 0.0, 0.05]),
+                        np.array([0.3, 0.0, 0.0]), np.array([0.29, 0.0, 0.0]),
+                        np.array([0.5, math.nan]), np.array([0.2, 0.0, math.nan]), nan)
+             for k in range(3)]
+    log = tmp_path / 'steps.jsonl'
+    text = ''.join(json.dumps(step_record(s)) + '\n' for s in steps)
+    log.write_text('not json\n' + text + text.splitlines()[0][:40])
+    got, problems = read_step_log(log)
+    assert len(got) == 3 and len(problems) == 2
+    assert problems[0].startswith(f'{log}:1:') and problems[1].startswith(f'{log}:5:')
+    for a, b in zip(got, steps):
+        assert (a.gait_id, a.step_index, a.valid, a.reason) == (b.gait_id, b.step_index,
+                                                                  b.valid, b.reason)
+        for f in ('measured', 'measured_exact', 'measured_forearm', 'measured_rigid',
+                  'executed', 'contact_fraction'):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    with pytest.raises(OdometryError, match='cannot read step log'):
+        read_step_log(tmp_path / 'missing.jsonl')
+
+
+def test_walks_file_reads_logs_relative_to_it_cuts_from_to_and_refuses_bad_ones(tmp_path):
+    import json
+
+    from aibo_gait_ros.core.odometry import StepResult
+    from aibo_gait_ros.core.odometry_calibration import load_walks, step_record, walk_samples
+    z = np.zeros(3)
+    (tmp_path / 'logs').mkdir()
+    (tmp_path / 'logs' / 'a.jsonl').write_text(''.join(
+        json.dumps(step_record(StepResult('g', k, 0.5 * k, 0.5 * k + 0.5, 0.5, k != 3,
+                                          '' if k != 3 else 'contact_chatter: x',
+                                          np.array([0.2, 0.0, 0.0]), z, z, z,
+                                          np.array([0.25, 0, 0]), np.zeros(2)))) + '\n'
+        for k in range(8)))
+    f = tmp_path / 'walks.yaml'
+    f.write_text('robot: ers7\ngait: g\nwalks:\n'
+                 '  - {log: logs/a.jsonl, moved: [0.9, 0.0, 0.0], from: 1.0, to: 3.0}\n'
+                 '  - {log: logs/a.jsonl, moved: [1.0, 0.0, 0.0]}\n')
+    labels, walks, problems = load_walks(f)
+    assert labels == {'robot': 'ers7', 'gait': 'g'} and problems == []
+    assert [s.step_index for s in walks[0].steps] == [2, 3, 4, 5]
+    assert len(walks[1].steps) == 8
+    mean, per_step = walk_samples(walks[1], odom_source='paper')
+    # 7 valid steps of 0.5 s read 0.2 m/s; the truth ends 1.0 m ahead after 4 s: 0.25 m/s
+    np.testing.assert_allclose(mean['measured'][0], (0.2, 0.0, 0.0))
+    np.testing.assert_allclose(mean['truth'][0], (0.25, 0.0, 0.0))
+    assert mean['duration'][0] == pytest.approx(3.5) and len(per_step['duration']) == 7
+    with pytest.raises(OdometryError, match=r'cover 1\.50 s of 2\.00 s'):
+        walk_samples(walks[0], odom_source='paper', min_valid=0.8)
+    for text, match in (('walks: []\n', 'no "walks" list'),
+                        ('walks:\n  - {log: logs/a.jsonl}\n', 'needs "log" and "moved"'),
+                        ('walks:\n  - {log: logs/a.jsonl, moved: [1, 2]}\n', r'\[x, y, turn\]'),
+                        ('walks:\n  - {log: logs/a.jsonl, moved: [1, x, 0]}\n', 'numbers')):
+        f.write_text(text)
+        with pytest.raises(OdometryError, match=match):
+            load_walks(f)
+
+
+@pytest.mark.slow
+def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
+    """The ERS-7 start gait's calibration walks (seed 101), calibrated once from the
+    simulator's per-step truth and once as a team would, from each walk's end pose only:
+    the gains and cross terms agree within 0.02 (measured: the x gain 0.976 / 0.989, the
+    rest within 0.005; docs/NOTES-odometry-fitness.md, session 9), and on a held-out walk
+    forward (seed 0) both read the distance within 5 % (measured 0.8 / 0.9 %) where the
+    uncalibrated rigid fit is off by 8.9 % (bench odometry: 8.9–11.4 % over seeds)."""
+    from aibo_gait_ros.bench.odometry import run_one
+    from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
+                                                         merge_samples, step_samples)
+    from aibo_gait_ros.core.paths import config_dir
+    from aibo_gait_ros.core.schema import load_gait
+    gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
+    trials = calibration_walks('ers7', gait, seeds=(101,))
+    per_step = fit_calibration(merge_samples(step_samples(t, odom_source='rigid')
+                                             for t in trials), robot='ers7', gait='g',
+                               odom_source='rigid', cross=True, table=True)
+    walks = calibrate_from_walks([_sim_walk(t, name=str(k)) for k, t in enumerate(trials)],
+                                 robot='ers7', gait='g', odom_source='rigid', cross=True,
+                                 table=True)
+    assert walks.steps == per_step.steps and len(walks.slip_table) == len(trials)
+    np.testing.assert_allclose(walks.scale, per_step.scale, atol=0.02)
+    np.testing.assert_allclose(walks.cross, per_step.cross, atol=0.02)
+    r = run_one('ers7', 'ers7_initial', (0.6, 0.0, 0.0), seed=0, pose_jitter=0.03,
+                cals={'step': per_step, 'walks': walks})
+    assert r['rigid']['distance_error_pct'] > 7.0
+    assert r['step']['distance_error_pct'] < 5.0 and r['walks']['distance_error_pct'] < 5.0
+    with pytest.raises(OdometryError, match='at least 3 walks'):
+        calibrate_from_walks([_sim_walk(t) for t in trials[:2]], robot='ers7', gait='g')

@@ -131,9 +131,12 @@ def _assert_same(msg, step):
                                equal_nan=True)
 
 
-def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial):
-    """A simulated stream in over DDS: every StepOdometry equals the core's step; odom is REP-105."""
-    proc = start_node('odometry_estimator', ros_args=['-p', 'robot:=ers7'])
+def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial, tmp_path):
+    """A simulated stream in over DDS: every StepOdometry equals the core's step; odom is
+    REP-105; ``step_log`` holds every published step, read back equal to the core's."""
+    log = tmp_path / 'steps.jsonl'
+    proc = start_node('odometry_estimator', ros_args=['-p', 'robot:=ers7',
+                                                      '-p', f'step_log:={log}'])
     h = _Harness(ros)
     h.wait_connected(proc)
     expected, est = _core_steps(trial)
@@ -161,6 +164,16 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial):
     np.testing.assert_allclose(cov, est.state.pose_covariance_6x6(), atol=1e-15)
     assert cov[2, 2] == 1e6 and cov[0, 0] > 0     # planar: z unobserved; x grew with distance
     assert proc.alive()
+    # the log is flushed per step: complete while the node still runs
+    from aibo_gait_ros.core.odometry_calibration import read_step_log
+    logged, problems = read_step_log(log)
+    assert problems == [] and len(logged) == len(expected)
+    for got, u in zip(logged, expected):
+        assert (got.gait_id, got.step_index, got.reason, got.valid) == (
+            u.step.gait_id, u.step.step_index, u.step.reason, u.step.valid)
+        for f in FIELDS + ('contact_fraction',):
+            np.testing.assert_allclose(getattr(got, f), getattr(u.step, f), rtol=1e-12,
+                                       equal_nan=True, err_msg=f)
 
 
 def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, trial):
@@ -244,6 +257,14 @@ def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_
     assert est.state.twist[2] == 0.0 and plain_est.state.twist[2] != 0.0
     tcov = np.array(o.twist.covariance).reshape(6, 6)
     assert tcov[0, 0] == pytest.approx(1e-4) and tcov[5, 5] == pytest.approx(3e-3)
+
+
+def test_an_unwritable_step_log_exits_with_a_one_line_reason(start_node, tmp_path):
+    proc = start_node('odometry_estimator',
+                      ros_args=['-p', f'step_log:={tmp_path / "no" / "such" / "dir.jsonl"}'])
+    proc.proc.wait(30.0)
+    assert proc.proc.returncode not in (0, None)
+    assert 'step_log' in proc.output() and 'No such file' in proc.output(), proc.output()
 
 
 def test_a_bad_calibration_file_exits_with_a_one_line_reason(start_node, tmp_path):
