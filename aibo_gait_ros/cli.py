@@ -107,7 +107,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable[[argpars
             p.add_argument('rest', nargs=argparse.REMAINDER)
             runners[name] = _not_yet(name, issue)
             continue
-        p = sub.add_parser(name, help=help_text, description=mod.__doc__)
+        p = sub.add_parser(name, help=help_text, description=mod.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         mod.add_arguments(p)
         runners[name] = mod.run
     return parser, runners
