@@ -121,16 +121,14 @@ def test_calibrate_odometry_from_measured_walks(tmp_path):
     crash) and their end poses in a walks file; the command fits exactly what the core's
     calibrate_from_walks fits on the same walks (no simulator involved), names the cut line,
     and a file with two walks ends with a one-line reason."""
-    sys.path.insert(0, str(Path(__file__).parent / 'core'))
-    from test_odometry_calibration import _sim_walk
-
     from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
-                                                         load_calibration, step_record)
+                                                         load_calibration, step_record,
+                                                         trial_walk)
     from aibo_gait_ros.core.paths import default_gait
     from aibo_gait_ros.core.schema import load_gait
     trials = calibration_walks('ers7', load_gait(default_gait('ers7')), seeds=(101,),
                                seconds=4.0)
-    walks = [_sim_walk(t, name=f'{k} (walk{k}.jsonl)') for k, t in enumerate(trials)]
+    walks = [trial_walk(t, name=f'{k} (walk{k}.jsonl)') for k, t in enumerate(trials)]
     entries = []
     for k, (t, w) in enumerate(zip(trials, walks)):
         text = ''.join(json.dumps(step_record(s)) + '\n' for s in t.steps)

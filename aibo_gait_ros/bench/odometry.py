@@ -25,7 +25,9 @@ low-passed disagreement with it) and, so the comparison stays fair, ``forward_ca
 executed request with gains fitted the same way), and ``rigid_cal`` (the rigid fit with gains
 and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y), ``exact_table`` and
 ``rigid_table`` (gains, cross terms and the slip table of OdometryConfig.slip_table: each
-calibration walk's remaining error, added near its executed request). The slippery runs use
+calibration walk's remaining error, added near its executed request), and ``rigid_walks``:
+the same fitted as a team calibrates a real robot, from each walk's end pose alone
+(core.odometry_calibration.calibrate_from_walks, no per-step truth). The slippery runs use
 the normal carpet's calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better than
@@ -43,16 +45,16 @@ import numpy as np
 
 from aibo_gait_ros.core.evaluate import Trial, run_trial, slippery
 from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist, step_speeds
-from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibration_walks,
-                                                     fit_calibration, merge_samples,
-                                                     step_samples)
+from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibrate_from_walks,
+                                                     calibration_walks, fit_calibration,
+                                                     merge_samples, step_samples, trial_walk)
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.robot import load_robot
 from aibo_gait_ros.core.schema import load_gait
 
 VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm', 'rigid')
 CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal', 'exact_table',
-              'rigid_table')
+              'rigid_table', 'rigid_walks')
 #: the calibrated variant that ``aibo-gait calibrate-odometry``'s defaults produce (odom_source
 #: rigid, cross terms, slip table): the odometry a team localizes with
 CALIBRATED_DEFAULT = 'rigid_table'
@@ -88,7 +90,7 @@ def _relative(pose0: np.ndarray, pose: np.ndarray) -> np.ndarray:
 def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: float = 8.0,
                  skip: float = 1.0, pose_jitter: float = 0.0
                  ) -> dict[str, OdometryCalibration]:
-    """The three calibrations of CALIBRATED for one gait, fitted on walks with ``seeds``."""
+    """The calibrations of CALIBRATED for one gait, fitted on walks with ``seeds``."""
     gait = load_gait(config_dir() / 'gaits' / f'{gait_stem}.yaml')
     trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds,
                                pose_jitter=pose_jitter)
@@ -107,6 +109,10 @@ def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: fl
                                        cross=True, table=True),
         'rigid_table': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
                                        odom_source='rigid', cross=True, table=True),
+        'rigid_walks': calibrate_from_walks(
+            [trial_walk(t, skip=skip, name=str(k)) for k, t in enumerate(trials)],
+            robot=robot, gait=gait_stem, odom_source='rigid', cross=True, table=True,
+            truth=f'the end pose of each walk (seeds {" ".join(map(str, seeds))})'),
     }
 
 

@@ -481,6 +481,22 @@ def walk_samples(walk: Walk, *, odom_source: str = 'exact', min_valid: float = 0
     return mean, per_step
 
 
+def trial_walk(trial: Any, *, skip: float = 1.0, name: str = '') -> Walk:
+    """A simulated walk as a team records a real one: its steps after ``skip`` s, and where
+    the trunk really went over them (the end pose in the start pose's frame, the turn
+    unwrapped), as a tape measure and a count of turns would give it; nothing per step."""
+    from aibo_gait_ros.core.evaluate import turned
+    steps = tuple(s for s in trial.steps if s.start >= skip - 1e-9)
+    if not steps:
+        raise OdometryError(f'walk {name}: no steps after {skip:g} s')
+    i0, i1 = trial.frame_at(steps[0].start), trial.frame_at(steps[-1].end)
+    p0, p1 = trial.truth_pose[i0], trial.truth_pose[i1]
+    c, s = math.cos(p0[2]), math.sin(p0[2])
+    dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
+    return Walk(name, steps, (c * dx + s * dy, -s * dx + c * dy,
+                              float(turned(trial.truth_pose[i0:i1 + 1, 2]))))
+
+
 def load_walks(path: str | Path) -> tuple[dict[str, str], list[Walk], list[str]]:
     """Read a walks file: ``robot``, ``gait`` and ``walks``, each a ``log`` (a step_log file,
     relative to the walks file), ``moved`` ([x m, y m, turn rad]: the end pose in the start

@@ -283,19 +283,6 @@ def test_the_slip_table_survives_the_file_and_a_bad_one_is_refused(tmp_path):
 
 # -- a real robot's walks: step logs and measured end poses -------------------------------
 
-def _sim_walk(trial, skip=1.0, name='w'):
-    """A simulated walk as a real robot's team records it: its steps after ``skip`` s, and
-    where the trunk really went over them (the end pose in the start pose's frame, the turn
-    unwrapped), as a tape measure and a count of turns would give it."""
-    from aibo_gait_ros.bench.odometry import _relative
-    from aibo_gait_ros.core.odometry_calibration import Walk
-    steps = tuple(s for s in trial.steps if s.start >= skip - 1e-9)
-    i0, i1 = trial.frame_at(steps[0].start), trial.frame_at(steps[-1].end)
-    rel = _relative(trial.truth_pose[i0], trial.truth_pose[i1])
-    return Walk(name, steps, (float(rel[0]), float(rel[1]),
-                              float(turned(trial.truth_pose[i0:i1 + 1, 2]))))
-
-
 @pytest.mark.parametrize('twist', [(0.3, 0.0, 0.0), (0.0, -0.15, 0.0), (0.3, 0.1, 0.5),
                                    (0.2, -0.05, -2.0), (0.0, 0.0, 2.0), (0.25, 0.02, 1e-12)])
 def test_constant_twist_inverts_the_integration(twist):
@@ -395,7 +382,8 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     uncalibrated rigid fit is off by 8.9 % (bench odometry: 8.9–11.4 % over seeds)."""
     from aibo_gait_ros.bench.odometry import run_one
     from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
-                                                         merge_samples, step_samples)
+                                                         merge_samples, step_samples,
+                                                         trial_walk)
     from aibo_gait_ros.core.paths import config_dir
     from aibo_gait_ros.core.schema import load_gait
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
@@ -403,7 +391,7 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     per_step = fit_calibration(merge_samples(step_samples(t, odom_source='rigid')
                                              for t in trials), robot='ers7', gait='g',
                                odom_source='rigid', cross=True, table=True)
-    walks = calibrate_from_walks([_sim_walk(t, name=str(k)) for k, t in enumerate(trials)],
+    walks = calibrate_from_walks([trial_walk(t, name=str(k)) for k, t in enumerate(trials)],
                                  robot='ers7', gait='g', odom_source='rigid', cross=True,
                                  table=True)
     assert walks.steps == per_step.steps and len(walks.slip_table) == len(trials)
@@ -414,4 +402,4 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     assert r['rigid']['distance_error_pct'] > 7.0
     assert r['step']['distance_error_pct'] < 5.0 and r['walks']['distance_error_pct'] < 5.0
     with pytest.raises(OdometryError, match='at least 3 walks'):
-        calibrate_from_walks([_sim_walk(t) for t in trials[:2]], robot='ers7', gait='g')
+        calibrate_from_walks([trial_walk(t) for t in trials[:2]], robot='ers7', gait='g')
