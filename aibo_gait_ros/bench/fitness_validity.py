@@ -73,7 +73,8 @@ def run(n: int = 100, seed: int = 0, robot: str = 'ers7', seconds: float = 5.0,
     t0 = time.perf_counter()
     for k in range(n):
         genes = g0 if k == 0 else schema.clip(mutate(g0, schema.radius * scale, rng))
-        trial = run_trial(robot, gait_from_array(genes, f'perturbation{k}', schema), seconds=seconds, request=as_fast_as_possible(robot),
+        gait_k = gait_from_array(genes, f'perturbation{k}', schema)
+        trial = run_trial(robot, gait_k, seconds=seconds, request=as_fast_as_possible(robot),
                           seed=seed + k, fitness=cfg, fitness_odometry=CHOICES)
         i0, i1 = int(round(ignore / FRAME_DT)), int(round(seconds / FRAME_DT))
         row: dict[str, Any] = {

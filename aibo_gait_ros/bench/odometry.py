@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from aibo_gait_ros.core.evaluate import Trial, run_trial, slippery
+from aibo_gait_ros.core.evaluate import Trial, relative_pose, run_trial, slippery
 from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist, step_speeds
 from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibrate_from_walks,
                                                      calibration_walks, fit_calibration,
@@ -77,14 +77,6 @@ RUNS = (
 )
 
 GOALS = {'straight': 5.0, 'sideways': 10.0, 'turning': 10.0}
-
-
-def _relative(pose0: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """``pose`` expressed in the frame of ``pose0`` (x, y, yaw)."""
-    c, s = math.cos(pose0[2]), math.sin(pose0[2])
-    dx, dy = pose[0] - pose0[0], pose[1] - pose0[1]
-    return np.array([c * dx + s * dy, -s * dx + c * dy,
-                     math.remainder(pose[2] - pose0[2], 2 * math.pi)])
 
 
 def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: float = 8.0,
@@ -137,7 +129,7 @@ def evaluate_trial(trial: Trial, skip: float = 1.0,
         return {'steps': 0}
     i0, i1 = trial.frame_at(steps[0].start), trial.frame_at(steps[-1].end)
     truth = trial.truth_pose[i0:i1 + 1]
-    rel = np.array([_relative(truth[0], p) for p in truth])
+    rel = np.array([relative_pose(truth[0], p) for p in truth])
     path = float(np.sum(np.linalg.norm(np.diff(rel[:, :2], axis=0), axis=1)))
     turned = float(np.sum(np.abs(np.diff(np.unwrap(truth[:, 2])))))
     final = rel[-1]

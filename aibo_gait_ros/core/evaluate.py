@@ -221,6 +221,14 @@ def turned(yaw: np.ndarray) -> float:
     return float(np.sum(np.remainder(np.diff(y) + math.pi, 2.0 * math.pi) - math.pi))
 
 
+def relative_pose(pose0: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """``pose`` (x, y, yaw) expressed in the frame of ``pose0``, the yaw wrapped to (−π, π]."""
+    c, s = math.cos(pose0[2]), math.sin(pose0[2])
+    dx, dy = pose[0] - pose0[0], pose[1] - pose0[1]
+    return np.array([c * dx + s * dy, -s * dx + c * dy,
+                     math.remainder(pose[2] - pose0[2], 2 * math.pi)])
+
+
 def truth_speed(trial: Trial, i0: int, i1: int) -> np.ndarray:
     """Ground-truth (x, y, θ) speed between frames i0 and i1, in the mean heading's frame."""
     p0, p1 = trial.truth_pose[i0], trial.truth_pose[i1]

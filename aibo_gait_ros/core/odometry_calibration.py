@@ -461,18 +461,21 @@ def walk_samples(walk: Walk, *, odom_source: str = 'exact', min_valid: float = 0
         raise OdometryError(f'walk {walk.name}: no steps')
     t0 = min(s.start for s in walk.steps)
     t1 = max(s.end for s in walk.steps)
-    ok = [s for s in walk.steps
-          if s.valid and s.duration > 0 and np.all(np.isfinite(step_speeds(s, odom_source)))
-          and np.all(np.isfinite(s.executed))]
-    valid_time = sum(s.duration for s in ok)
+    ok = []                     # (step, its measured twist), valid steps only
+    for s in walk.steps:
+        if s.valid and s.duration > 0 and np.all(np.isfinite(s.executed)):
+            m = np.asarray(step_speeds(s, odom_source), dtype=float)
+            if np.all(np.isfinite(m)):
+                ok.append((s, m))
+    valid_time = sum(s.duration for s, _ in ok)
     if not ok or valid_time < min_valid * (t1 - t0):
         raise OdometryError(
             f'walk {walk.name}: valid {odom_source} steps cover {valid_time:.2f} s of '
             f'{t1 - t0:.2f} s (at least {100 * min_valid:.0f} % needed)')
     truth = constant_twist(walk.moved, t1 - t0)
-    m = np.array([step_speeds(s, odom_source) for s in ok], dtype=float)
-    e = np.array([s.executed for s in ok], dtype=float)
-    d = np.array([s.duration for s in ok], dtype=float)
+    m = np.array([mi for _, mi in ok], dtype=float)
+    e = np.array([s.executed for s, _ in ok], dtype=float)
+    d = np.array([s.duration for s, _ in ok], dtype=float)
     per_step = {'measured': m, 'executed': e, 'truth': np.tile(truth, (len(ok), 1)),
                 'duration': d}
     mean = {'measured': (m * d[:, None]).sum(0)[None] / d.sum(),
@@ -485,15 +488,13 @@ def trial_walk(trial: Any, *, skip: float = 1.0, name: str = '') -> Walk:
     """A simulated walk as a team records a real one: its steps after ``skip`` s, and where
     the trunk really went over them (the end pose in the start pose's frame, the turn
     unwrapped), as a tape measure and a count of turns would give it; nothing per step."""
-    from aibo_gait_ros.core.evaluate import turned
+    from aibo_gait_ros.core.evaluate import relative_pose, turned
     steps = tuple(s for s in trial.steps if s.start >= skip - 1e-9)
     if not steps:
         raise OdometryError(f'walk {name}: no steps after {skip:g} s')
     i0, i1 = trial.frame_at(steps[0].start), trial.frame_at(steps[-1].end)
-    p0, p1 = trial.truth_pose[i0], trial.truth_pose[i1]
-    c, s = math.cos(p0[2]), math.sin(p0[2])
-    dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
-    return Walk(name, steps, (c * dx + s * dy, -s * dx + c * dy,
+    x, y, _ = relative_pose(trial.truth_pose[i0], trial.truth_pose[i1])
+    return Walk(name, steps, (float(x), float(y),
                               float(turned(trial.truth_pose[i0:i1 + 1, 2]))))
 
 

@@ -160,13 +160,6 @@ class OdometryEstimatorNode(Node):
         if self._odom_rate < 0:
             raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')
         self._frame_id = p('frame_id', 'odom').value
-        log = p('step_log', '').value
-        self._step_log = None
-        if log:
-            try:
-                self._step_log = open(log, 'a', buffering=1)      # line-buffered
-            except OSError as exc:
-                raise OdometryError(f'step_log {log}: {exc.strerror or exc}') from None
         self._child_frame_id = p('child_frame_id', 'base_link').value
         depth = int(p('queue_depth', 1000).value)
         self._legs = legs
@@ -179,6 +172,13 @@ class OdometryEstimatorNode(Node):
         names = self._feet.joint_names
         self._names = names + (self._forearms.joint_names if self._forearms else ())
         self._estimator = OdometryEstimator(self._config, self._forearms)
+        log = p('step_log', '').value
+        self._step_log = None
+        if log:                 # opened once every other parameter has been checked
+            try:
+                self._step_log = open(log, 'a', buffering=1)      # line-buffered
+            except OSError as exc:
+                raise OdometryError(f'step_log {log}: {exc.strerror or exc}') from None
         self._last_odom = -float('inf')
         self._late = 0
         self._warned: dict[str, float] = {}
