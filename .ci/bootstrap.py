@@ -1,8 +1,11 @@
 """Create or reuse a venv with everything aibo_gait_ros needs, and (re)install the package.
 
 Used by ./aibo-gait and .ci/run. Idempotent: dependencies are installed when
-.ci/requirements.txt changed, the package when any of its sources changed (a hash of
-them is kept in the venv).
+.ci/requirements.txt or .ci/constraints.txt changed, the package when any of its sources
+changed (a hash of them is kept in the venv). Every dependency is installed at the exact
+version .ci/constraints.txt names, so that a fresh clone computes what the docs and the
+committed fixtures say. ``--freeze`` rewrites .ci/constraints.txt from the venv (after a
+deliberate upgrade: ``pip install -U NAME`` into the venv, then ``--freeze``).
 """
 from __future__ import annotations
 
@@ -37,10 +40,27 @@ def _run(cmd: list[str], what: str) -> None:
         raise SystemExit(f'aibo-gait setup: {what} failed (exit {rc}): {" ".join(cmd)}')
 
 
+FREEZE_HEADER = """\
+# Exact versions of everything .ci/bootstrap.py installs into the venv (pip install -r
+# requirements.txt -c constraints.txt): the suite's and the docs' bit-identical histories rest on
+# these (MuJoCo, numpy, pycma above all). Regenerate with .ci/bootstrap.py --freeze.
+"""
+
+
+def _freeze(py: Path, pins: Path) -> int:
+    out = subprocess.run([str(py), '-m', 'pip', 'freeze', '--all', '--exclude', 'aibo_gait_ros'],
+                         check=True, capture_output=True, text=True).stdout
+    pins.write_text(FREEZE_HEADER + out)
+    print(f'aibo-gait setup: wrote {pins} ({len(out.splitlines())} pins)')
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--venv', required=True, type=Path)
     ap.add_argument('--root', required=True, type=Path)
+    ap.add_argument('--freeze', action='store_true',
+                    help='write the venv\'s exact versions to .ci/constraints.txt and exit')
     a = ap.parse_args()
     root, env_dir = a.root.resolve(), a.venv.resolve()
     py = env_dir / 'bin' / 'python3'
@@ -54,11 +74,14 @@ def main() -> int:
     lock = open(env_dir / '.aibo-install.lock', 'w')
     fcntl.flock(lock, fcntl.LOCK_EX)
     pip = [str(py), '-m', 'pip', '--disable-pip-version-check', '-q']
-    req = root / '.ci' / 'requirements.txt'
+    req, pins = root / '.ci' / 'requirements.txt', root / '.ci' / 'constraints.txt'
+    if a.freeze:
+        return _freeze(py, pins)
     req_stamp, pkg_stamp = env_dir / '.aibo-requirements.sha256', env_dir / '.aibo-package.sha256'
-    req_hash = hashlib.sha256(req.read_bytes()).hexdigest()
+    req_hash = hashlib.sha256(req.read_bytes() + b'\0' + pins.read_bytes()).hexdigest()
     if not req_stamp.is_file() or req_stamp.read_text() != req_hash:
-        _run(pip + ['install', '-r', str(req)], 'installing ROS 2 Jazzy and dependencies from PyPI')
+        _run(pip + ['install', '-r', str(req), '-c', str(pins)],
+             'installing ROS 2 Jazzy and dependencies from PyPI (pinned)')
         req_stamp.write_text(req_hash)
         pkg_stamp.unlink(missing_ok=True)
     pkg_hash = _digest(root, SOURCES)

@@ -13,6 +13,7 @@ import json
 import os
 import pkgutil
 import sys
+import time
 from pathlib import Path
 
 import aibo_gait_ros.bench as bench_pkg
@@ -65,6 +66,10 @@ def run(args: argparse.Namespace) -> int:
     mod = importlib.import_module(f'aibo_gait_ros.bench.{args.name.replace("-", "_")}')
     result = mod.run(**_parse_options(args.options))
     result.setdefault('benchmark', args.name)
+    # every figure carries when and how it was made (docs/benchmarks.md quotes both)
+    result['date'] = time.strftime('%Y-%m-%d')
+    result['command'] = ' '.join(['aibo-gait', 'bench', args.name,
+                                  *(f'-o {o}' for o in args.options)])
     if not args.no_write:
         out = _out_dir(args)
         out.mkdir(parents=True, exist_ok=True)

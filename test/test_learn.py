@@ -196,3 +196,28 @@ def test_two_robots_under_one_manager(tmp_path, domain_id):
     rows = told(history(out))
     assert len(rows) >= 4
     assert {x['robot'] for x in rows} == {'robot1', 'robot2'}
+
+
+#: The committed history of `aibo-gait learn --evaluations 20 --seed 0` (every other option at
+#: its default: simulated ERS-7, forward, the paper's algorithm, endless carpet), made under the
+#: pinned dependencies of .ci/constraints.txt. Its first 20 rows equal the default
+#: 200-evaluation run's. A change of default learning regenerates it in the same commit
+#: (`aibo-gait learn --evaluations 20 --seed 0 --no-final --out DIR`, then copy DIR/history.csv).
+FIXTURE = Path(__file__).parent / 'fixtures' / 'learn-seed0-20.csv'
+
+
+def test_default_learning_reproduces_the_committed_history(tmp_path, domain_id):
+    """The default learn run, 20 evaluations of seed 0, gives the committed history.csv in every
+    column but the wall-clock time: the same gait ids, genes, fitness, odometry and requests,
+    digit for digit."""
+    out = tmp_path / 'fixture'
+    r = learn(out, '--evaluations', '20', '--seed', '0', '--no-final', domain_id=domain_id)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    with open(FIXTURE, newline='') as f:
+        expected = without_time(list(csv.DictReader(f)))
+    got = without_time(history(out))
+    assert list(got[0]) == list(expected[0])            # the same columns, in order
+    assert len(got) == len(expected) == 20
+    for k, (a, b) in enumerate(zip(got, expected)):
+        assert a == b, f'row {k}: ' + ', '.join(
+            f'{c}: {a[c]!r} != {b[c]!r}' for c in a if a[c] != b[c])
