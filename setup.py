@@ -40,8 +40,6 @@ NODES = {
     'fitness_assessor': 'aibo_gait_ros.nodes.fitness_assessor',
     'evolution_manager': 'aibo_gait_ros.nodes.evolution_manager',
     'motion_requester': 'aibo_gait_ros.nodes.motion_requester',
-    'bag_recorder': 'aibo_gait_ros.nodes.bag_recorder',
-    'bag_player': 'aibo_gait_ros.nodes.bag_player',
 }
 
 # A launcher that is both a POSIX shell script and a Python script: the shell part picks
@@ -193,8 +191,6 @@ class build_py(_build_py):
         launchers = Path(self.build_lib).parent / 'aibo_gait_launchers'
         launchers.mkdir(parents=True, exist_ok=True)
         for name, module in NODES.items():
-            if not (HERE / (module.replace('.', '/') + '.py')).is_file():
-                continue  # a node that a later issue delivers
             f = launchers / name
             f.write_text(LAUNCHER.format(name=name, module=module))
             f.chmod(0o755)

@@ -16,7 +16,6 @@ from aibo_gait_ros.core.errors import GaitParameterError
 from aibo_gait_ros.core.schema import GaitSchema, GaitSet, load_schema, validate_gait
 from aibo_gait_ros.msg import GaitParameters
 
-
 # --- time ------------------------------------------------------------------------------
 
 def stamp_to_float(stamp: Time) -> float:
@@ -294,7 +293,7 @@ def joint_state_to_angles(msg, needed: Sequence[str]) -> dict[str, float]:
     index = {n: i for i, n in enumerate(names)}
     missing = [n for n in needed if n not in index]
     if missing:
-        from aibo_gait_ros.core.robot import JOINT_NAMES
+        from aibo_gait_ros.core.robot.config import JOINT_NAMES
         unknown = sorted(set(names) - set(JOINT_NAMES))
         extra = f' (unknown names: {", ".join(unknown[:4])})' if unknown else ''
         raise InputMessageError(f'joint_states: joint(s) {", ".join(missing)} missing{extra}')
@@ -320,7 +319,7 @@ def foot_contacts_to_bools(msg, legs: Sequence[str]) -> tuple[bool, ...]:
 
 def step_phase_to_sample(msg):
     """An aibo_gait_ros/StepPhase as a core.odometry.PhaseSample (stamp = header.stamp)."""
-    from aibo_gait_ros.core.odometry import PhaseSample
+    from aibo_gait_ros.core.odometry.steps import PhaseSample
     return PhaseSample(stamp=stamp_to_float(msg.header.stamp), gait_id=msg.gait_id,
                        step_index=int(msg.step_index), phase=float(msg.phase),
                        step_start=bool(msg.step_start), requested=twist_to_array(msg.requested),
@@ -350,7 +349,7 @@ def step_result_to_msg(step):
 
 def msg_to_step_result(msg):
     """A StepOdometry as a core.odometry.StepResult (start = stamp − duration)."""
-    from aibo_gait_ros.core.odometry import StepResult
+    from aibo_gait_ros.core.odometry.steps import StepResult
     end = stamp_to_float(msg.header.stamp)
     duration = float(msg.duration)
     return StepResult(gait_id=msg.gait_id, step_index=int(msg.step_index), start=end - duration,
@@ -377,7 +376,7 @@ def odom_state_to_msg(state, *, stamp: float | None = None, frame_id: str = 'odo
 
     from nav_msgs.msg import Odometry
 
-    from aibo_gait_ros.core.odometry import extrapolate
+    from aibo_gait_ros.core.odometry.pose import extrapolate
     pose, cov = (state.pose, state.pose_covariance_6x6()) if stamp is None else (
         extrapolate(state, stamp), state.pose_covariance_6x6())
     t = state.stamp if stamp is None else stamp
@@ -426,8 +425,8 @@ def fitness_result_to_msg(result):
 # --- evolution manager ---------------------------------------------------------------------
 
 def msg_to_report(msg):
-    """A FitnessReport as a core.manager.Report (values as they are: the manager judges them)."""
-    from aibo_gait_ros.core.manager import Report
+    """A FitnessReport as a core.evolution.manager.Report (values as they are: the manager judges them)."""
+    from aibo_gait_ros.core.evolution.manager import Report
     m, r = twist_to_array(msg.measured_mean), twist_to_array(msg.requested_mean)
     return Report(gait_id=msg.gait_id, fitness=float(msg.fitness), valid=bool(msg.valid),
                   status=msg.status, error=float(msg.error), vibration=float(msg.vibration),
@@ -447,7 +446,7 @@ def genes_to_gait_msg(genes: Sequence[float], gait_id: str, schema: GaitSchema |
 
 
 def status_to_msg(status, schema: GaitSchema | None = None, *, stamp: Time | None = None):
-    """A core.manager.ManagerStatus as EvolutionStatus (best empty before the first evaluation;
+    """A core.evolution.manager.ManagerStatus as EvolutionStatus (best empty before the first evaluation;
     population_fitness in batch order, NaN where not told yet)."""
     import math
 

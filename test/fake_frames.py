@@ -6,7 +6,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from aibo_gait_ros.conversions import time_to_ns as stamp_ns  # the engine tests import it here
-from aibo_gait_ros.core.robot import JOINT_NAMES
+from aibo_gait_ros.core.robot.config import JOINT_NAMES
 from aibo_gait_ros.msg import StepPhase
 
 

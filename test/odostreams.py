@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from aibo_gait_ros.core.odometry import JointFrame, PhaseSample
+from aibo_gait_ros.core.odometry.steps import JointFrame, PhaseSample
 
 DT = 0.008
 

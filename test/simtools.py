@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from aibo_gait_ros.core.robot import LEGS
+from aibo_gait_ros.core.robot.config import LEGS
 
 
 def trot(q0: np.ndarray, t: float, amp: float, lift: float = 0.5, freq: float = 2.0) -> np.ndarray:

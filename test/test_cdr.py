@@ -13,7 +13,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from aibo_gait_ros.cdr import CdrError, CdrReader, CdrTemplate, TemplateCache, layout
 from aibo_gait_ros.conversions import (STAMP_FIELDS, EngineMessages, FrameMessages,
                                        float_to_stamp, joint_command_msg, step_phase_msg)
-from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 from samples import INTERFACES, sample
 
 

@@ -18,11 +18,12 @@ def run(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
 
 
 def test_help_lists_the_subcommands_of_the_design():
-    """--help names every subcommand of DESIGN.md §5."""
+    """--help names every subcommand (docs/design.md, "Commands"), and none that is not built."""
     r = run('--help')
     assert r.returncode == 0
-    for sub in ('learn', 'evaluate', 'report', 'bench', 'replay', 'sim-robot', 'test'):
+    for sub in ('learn', 'evaluate', 'calibrate-odometry', 'report', 'bench', 'test'):
         assert sub in r.stdout, sub
+    assert 'not yet' not in r.stdout and 'issue' not in r.stdout
 
 
 def test_evaluate_prints_one_json_object_with_the_design_fields():
@@ -73,10 +74,10 @@ def test_report_of_a_folder_without_history_is_refused(tmp_path):
 def test_learn_refuses_a_negative_restart_every_before_starting_anything(tmp_path):
     """learn --restart-every -1: a one-line reason from LearnOptions, no results folder."""
     out = tmp_path / 'run'
-    r = run('learn', '--restart-every', '-1', '--out', str(out))
+    r = run('learn', '--restart-every', '-1', '--out-dir', str(out))
     assert r.returncode == 1, r.stderr
     err = [li for li in r.stderr.splitlines() if li.strip()]
-    assert err == ['aibo-gait learn: restart_every must be >= 0 (0 = never), got -1']
+    assert err == ['aibo-gait learn: restart_every must be >= 0, got -1']
     assert not out.exists()
 
 
@@ -99,7 +100,7 @@ def test_calibrate_odometry_writes_a_rigid_calibration_with_cross_terms_and_a_sl
     it has the three cross terms and one slip-table entry per calibration motion (8), it loads;
     the printout names the held-out seed. --odom-source exact --no-cross --no-slip-table
     writes gains only."""
-    from aibo_gait_ros.core.odometry_calibration import MOTIONS, load_calibration
+    from aibo_gait_ros.core.odometry.calibration import MOTIONS, load_calibration
     out = tmp_path / 'cal.yaml'
     r = run('calibrate-odometry', '--seeds', '101', '--seconds', '4', '--out', str(out),
             timeout=300.0)
@@ -121,9 +122,10 @@ def test_calibrate_odometry_from_measured_walks(tmp_path):
     crash) and their end poses in a walks file; the command fits exactly what the core's
     calibrate_from_walks fits on the same walks (no simulator involved), names the cut line,
     and a file with two walks ends with a one-line reason."""
-    from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
-                                                         load_calibration, step_record,
-                                                         trial_walk)
+    from aibo_gait_ros.core.odometry.calibration import load_calibration
+    from aibo_gait_ros.core.odometry.step_log import step_record
+    from aibo_gait_ros.core.odometry.walks import calibrate_from_walks
+    from aibo_gait_ros.core.trial.calibration import calibration_walks, trial_walk
     from aibo_gait_ros.core.paths import default_gait
     from aibo_gait_ros.core.schema import load_gait
     trials = calibration_walks('ers7', load_gait(default_gait('ers7')), seeds=(101,),

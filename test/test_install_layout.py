@@ -22,10 +22,11 @@ PKG = 'aibo_gait_ros'
 
 
 def installed_node_names() -> list[str]:
-    """The node modules the installed package holds (each must have an executable)."""
+    """The node modules the installed package holds — those with a ``main`` (each must have an
+    executable); the others (common, parameters, startup) are what the nodes share."""
     import aibo_gait_ros.nodes as nodes
     return sorted(p.stem for p in Path(nodes.__file__).parent.glob('*.py')
-                  if not p.stem.startswith('_'))
+                  if '\ndef main(' in p.read_text())
 
 
 def check_layout(prefix: Path) -> None:

@@ -14,18 +14,18 @@ import pytest
 import harness
 
 AIBO_GAIT = Path(sys.prefix) / 'bin' / 'aibo-gait'
-SMALL = ['--evaluations', '4', '--population', '4', '--seed', '5']
+SMALL = ['--max-evaluations', '4', '--population-size', '4', '--seed', '5']
 # The determinism checks run with the field protocol: the robot starts at the far end of the
 # field and is picked up at the other end during the third individual (seed 5: pressed at
 # 23.94 s, released at 26.84 s of sim time), so its assessment is interrupted and restarted.
 # Pause and release take effect at the stamp of the back-switch edge, not when the service
 # call arrives (docs/NOTES-learn.md, "Known race").
-DETERMINISTIC = [*SMALL, '--field']
+DETERMINISTIC = [*SMALL, '--field-protocol']
 
 
 def learn(out: Path, *extra: str, domain_id: int, timeout: float = 300.0,
           wait: bool = True) -> subprocess.Popen | subprocess.CompletedProcess:
-    cmd = [str(AIBO_GAIT), 'learn', '--out', str(out), *extra]
+    cmd = [str(AIBO_GAIT), 'learn', '--out-dir', str(out), *extra]
     env = harness.ros_env(domain_id)
     if not wait:
         return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -95,7 +95,7 @@ def test_ground_truth_off_gives_same_fitness(reference, tmp_path, domain_id):
     (and, same seed, the whole history equals the reference run's)."""
     ref_out, _ = reference
     out = tmp_path / 'nogt'
-    r = learn(out, *DETERMINISTIC, '--no-ground-truth', '--no-final', domain_id=domain_id)
+    r = learn(out, *DETERMINISTIC, '--no-publish-ground-truth', '--no-final', domain_id=domain_id)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     a, b = told(history(ref_out)), told(history(out))
     assert [x['fitness'] for x in a] == [x['fitness'] for x in b]
@@ -135,7 +135,7 @@ def test_ctrl_c_then_resume_loses_no_evaluation(tmp_path, domain_id):
     """Ctrl-C mid-run keeps the checkpoint; --resume finishes the budget, and every
     evaluation told before the interruption is still in the history."""
     out = tmp_path / 'resume'
-    p = learn(out, '--evaluations', '6', '--population', '4', '--no-final',
+    p = learn(out, '--max-evaluations', '6', '--population-size', '4', '--no-final',
               domain_id=domain_id, wait=False)
     _wait_rows(out, 2, p, 240.0)
     before = told(history(out))
@@ -174,7 +174,7 @@ def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     evaluation told. The fitness assessor too: the engine holds sim time on its
     fitness/progress, and walks on after hold_timeout until the new process reports again."""
     out = tmp_path / 'kill'
-    p = learn(out, '--evaluations', '4', '--population', '4', '--no-final',
+    p = learn(out, '--max-evaluations', '4', '--population-size', '4', '--no-final',
               domain_id=domain_id, wait=False)
     _wait_rows(out, 1, p, 240.0)
     pid = _node_pid(out / 'params' / f'{node}.yaml')
@@ -190,7 +190,7 @@ def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
 def test_two_robots_under_one_manager(tmp_path, domain_id):
     """--robots 2: one manager dispatches to both namespaces, both report."""
     out = tmp_path / 'two'
-    r = learn(out, '--robots', '2', '--evaluations', '4', '--population', '4', '--no-final',
+    r = learn(out, '--robots', '2', '--max-evaluations', '4', '--population-size', '4', '--no-final',
               domain_id=domain_id)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rows = told(history(out))
@@ -198,11 +198,12 @@ def test_two_robots_under_one_manager(tmp_path, domain_id):
     assert {x['robot'] for x in rows} == {'robot1', 'robot2'}
 
 
-#: The committed history of `aibo-gait learn --evaluations 20 --seed 0` (every other option at
+#: The committed history of `aibo-gait learn --max-evaluations 20 --seed 0` (every other option at
 #: its default: simulated ERS-7, forward, the paper's algorithm, endless carpet), made under the
 #: pinned dependencies of .ci/constraints.txt. Its first 20 rows equal the default
 #: 200-evaluation run's. A change of default learning regenerates it in the same commit
-#: (`aibo-gait learn --evaluations 20 --seed 0 --no-final --out DIR`, then copy DIR/history.csv).
+#: (`aibo-gait learn --max-evaluations 20 --seed 0 --no-final --out-dir DIR`, then copy
+#: DIR/history.csv).
 FIXTURE = Path(__file__).parent / 'fixtures' / 'learn-seed0-20.csv'
 
 
@@ -211,7 +212,7 @@ def test_default_learning_reproduces_the_committed_history(tmp_path, domain_id):
     column but the wall-clock time: the same gait ids, genes, fitness, odometry and requests,
     digit for digit."""
     out = tmp_path / 'fixture'
-    r = learn(out, '--evaluations', '20', '--seed', '0', '--no-final', domain_id=domain_id)
+    r = learn(out, '--max-evaluations', '20', '--seed', '0', '--no-final', domain_id=domain_id)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     with open(FIXTURE, newline='') as f:
         expected = without_time(list(csv.DictReader(f)))

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from aibo_gait_ros.graph import SIM_CLOCK_NODES, LearnOptions, build_graph, robot_namespaces
+from aibo_gait_ros.learn.graph import SIM_CLOCK_NODES, LearnOptions, build_graph, robot_namespaces
 
 SHARE_LAUNCH = Path(sys.prefix) / 'share' / 'aibo_gait_ros' / 'launch' / 'learn.launch.py'
 
@@ -25,10 +25,10 @@ def test_launch_file_is_installed_and_matches_learn():
     """For the default and a 3-robot real-time run, the launch file's nodes have the same
     executables, namespaces, parameters and remappings as the CLI's parameter files."""
     mod = _launch_module()
-    for values in ({}, {'robots': '3', 'realtime': 'true', 'optimizer': 'cmaes', 'seed': '7'},
-                   {'restart_every': '0', 'field': 'true'}, {'restart_every': '6', 'executor': 'events'},
+    for values in ({}, {'robots': '3', 'clock_mode': 'realtime', 'optimizer': 'cmaes', 'seed': '7'},
+                   {'restart_every': '0', 'field_protocol': 'true'}, {'restart_every': '6', 'executor': 'events'},
                    {'fitness_odometry': 'swing_forearm'}):
-        opts = mod.options_from(values)
+        opts = mod.from_launch(values)
         cli_specs = build_graph(opts)
         launch_nodes = [mod.node_kwargs(s) for s in cli_specs]
         assert len(launch_nodes) == len(cli_specs)
@@ -71,7 +71,7 @@ def test_graph_per_robot_clock_and_namespaces():
 
 def test_realtime_graph_publishes_no_clock():
     """In real-time mode no node follows a sim clock and the bridge has no clock period."""
-    for spec in build_graph(LearnOptions(realtime=True)):
+    for spec in build_graph(LearnOptions(clock_mode='realtime')):
         assert 'use_sim_time' not in spec.parameters and not spec.remappings
         assert 'clock_period' not in spec.parameters
 
@@ -103,22 +103,22 @@ def test_fitness_odometry_option_reaches_every_assessor():
     there), the paper's swing odometry for the ERS-210."""
     assert LearnOptions().fitness_odometry == 'swing_forearm'
     assert LearnOptions(robot='ers210').fitness_odometry == 'swing'
-    assert build_graph(LearnOptions(robot='ers210'))[3].parameters['odometry'] == 'swing'
+    assert build_graph(LearnOptions(robot='ers210'))[3].parameters['fitness_odometry'] == 'swing'
     for kind in ('swing', 'swing_forearm', 'exact'):
         specs = build_graph(LearnOptions(robots=2, fitness_odometry=kind))
         assessors = [s for s in specs if s.executable == 'fitness_assessor']
         assert len(assessors) == 2
-        assert {s.parameters['odometry'] for s in assessors} == {kind}
+        assert {s.parameters['fitness_odometry'] for s in assessors} == {kind}
 
 
 def test_start_gate_parameters_match_the_graph():
-    """The start-up gate (nodes/_common.StartGate) names the readers this graph has: the
+    """The start-up gate (nodes/startup.StartGate) names the readers this graph has: the
     engine waits for the odometry estimator and the assessor on step_phase, the odometry
     estimator for the assessor on step_odometry, the assessor for the manager and, in
     accelerated mode, the engine (which holds for the next gait) on fitness. Read from the
     subscriptions each node creates (nodes/*.py)."""
     for realtime in (False, True):
-        specs = build_graph(LearnOptions(robots=2, realtime=realtime))
+        specs = build_graph(LearnOptions(robots=2, clock_mode='realtime' if realtime else 'accelerated'))
         for ns in ('robot1', 'robot2'):
             mine = {s.executable: s.parameters for s in specs if s.namespace == ns}
             engine_readers = mine['walking_engine'].get('wait_for_readers', [])
@@ -132,12 +132,12 @@ def test_start_gate_parameters_match_the_graph():
 
 
 def test_bad_options_are_refused_for_cli_and_launch_alike():
-    """LearnOptions refuses what neither front end may pass: a negative restart_every (the
-    launch file used to pass it through as 'never'), an unknown executor, no evaluations."""
+    """LearnOptions refuses what neither front end may pass: a negative restart_every, an unknown
+    executor, no evaluations, an unknown fitness odometry."""
     mod = _launch_module()
     for values, text in (({'restart_every': '-1'}, 'restart_every must be >= 0'),
                          ({'executor': 'multi'}, 'executor must be one of'),
-                         ({'evaluations': '0'}, 'evaluations must be >= 1'),
+                         ({'max_evaluations': '0'}, 'max_evaluations must be >= 1'),
                          ({'fitness_odometry': 'forearm'}, 'fitness_odometry must be one of')):
         with pytest.raises(ValueError, match=text):
-            mod.options_from(values)
+            mod.from_launch(values)

@@ -11,7 +11,7 @@ the vibration (eq. 14) and the ground-truth body shaking (Σ std of the trunk's 
 acceleration, from second differences of its position). Goal: ρ(fitness, speed) ≥ 0.8.
 
 Beside them, not the paper's: ``swing_forearm``, the swing odometry's x and y averaged per
-step with the front legs' cowling measurement (core.forearm_odometry, core.odometry.
+step with the front legs' cowling measurement (core.odometry.forearm, core.odometry.
 step_speeds), the same fitness otherwise.
 """
 from __future__ import annotations
@@ -23,13 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from aibo_gait_ros.core.evaluate import (as_fast_as_possible, run_trial, truth_shaking,
-                                         truth_speed)
-from aibo_gait_ros.core.evolution import mutate
-from aibo_gait_ros.core.fitness import FitnessConfig
+from aibo_gait_ros.core.evolution.paper import mutate
+from aibo_gait_ros.core.fitness.config import FitnessConfig
 from aibo_gait_ros.core.paths import default_gait
-from aibo_gait_ros.core.robot import FRAME_DT
+from aibo_gait_ros.core.requests import as_fast_as_possible
+from aibo_gait_ros.core.robot.config import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
+from aibo_gait_ros.core.trial.walk import run_trial, truth_shaking, truth_speed
 
 CHOICES = ('swing', 'exact', 'swing_forearm', 'rigid')
 

@@ -11,7 +11,6 @@ over the core's (1.0 = the ROS graph costs nothing beyond the simulation).
 """
 from __future__ import annotations
 
-import csv
 import os
 import subprocess
 import sys
@@ -21,7 +20,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from aibo_gait_ros.graph import ROBOT_NODES
+from aibo_gait_ros.core.evolution.run_files import read_history
+from aibo_gait_ros.learn.graph import ROBOT_NODES
+from aibo_gait_ros.learn.truth import read_truth
 
 NODE_NAMES = (*ROBOT_NODES, 'evolution_manager')
 _TICK = os.sysconf('SC_CLK_TCK')
@@ -94,13 +95,6 @@ class _CpuSampler(threading.Thread):
         return min(self.samples, key=lambda s: abs(s[0] - wall))[1]
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with open(path, newline='') as f:
-        return list(csv.DictReader(f))
-
-
 def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
               extra_args: tuple[str, ...] = ()) -> dict[str, Any]:
     """One accelerated learn run; the learning part's timing and CPU per process."""
@@ -109,9 +103,9 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
     env.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 40))
     with tempfile.TemporaryDirectory(prefix='aibo_bench_graph_') as tmp:
         out = Path(tmp) / 'run'
-        cmd = [sys.executable, '-m', 'aibo_gait_ros.cli', 'learn', '--evaluations',
-               str(evaluations), '--seed', str(seed), '--no-final', '--out', str(out),
-               *(('--field',) if field else ('--no-field',)), *extra_args]
+        cmd = [sys.executable, '-m', 'aibo_gait_ros.cli', 'learn', '--max-evaluations',
+               str(evaluations), '--seed', str(seed), '--no-final', '--out-dir', str(out),
+               '--field-protocol' if field else '--no-field-protocol', *extra_args]
         t0 = time.time()
         # cwd: `python -m` puts the working directory first on sys.path, and run from a
         # source checkout that would shadow the installed package (no built `msg` there)
@@ -124,15 +118,15 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
         total_wall = time.time() - t0
         if proc.returncode != 0:
             raise RuntimeError(f'aibo-gait learn exited {proc.returncode}:\n{log[-2000:]}')
-        rows = [r for r in _read_csv(out / 'history.csv') if r.get('outcome') == 'told']
-        truth = {r['gait_id']: r for r in _read_csv(out / 'ground_truth.csv')}
+        rows = [r for r in read_history(out / 'history.csv') if r.get('outcome') == 'told']
+        truth = read_truth(out / 'ground_truth.csv')
     rows = [r for r in rows if r['gait_id'] in truth]
     if len(rows) < 3:
         raise RuntimeError(f'only {len(rows)} evaluations with ground truth: too short to time')
     # The first evaluation includes the graph's start; time from its report on.
     first, last = rows[0], rows[-1]
     wall = float(last['time']) - float(first['time'])
-    sim = float(truth[last['gait_id']]['start']) - float(truth[first['gait_id']]['start'])
+    sim = truth[last['gait_id']]['start'] - truth[first['gait_id']]['start']
     cpu0, cpu1 = sampler.at(float(first['time'])), sampler.at(float(last['time']))
     cpu = {k: (cpu1[k] - cpu0.get(k, 0.0)) / wall for k in sorted(cpu1)}
     return {
@@ -155,7 +149,7 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
     """The graph ``repeats`` times, the sim core once before and once after (same invocation).
     ``executor``: the robot nodes' (``aibo-gait learn --executor``; '' = learn's default)."""
     from aibo_gait_ros.bench import sim as sim_bench
-    from aibo_gait_ros.graph import LearnOptions
+    from aibo_gait_ros.learn.graph import LearnOptions
     extra = ('--executor', executor) if executor else ()
     core = [sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor']]
     runs = [run_learn(evaluations=evaluations, seed=seed, field=field, extra_args=extra)

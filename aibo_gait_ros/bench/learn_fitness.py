@@ -2,13 +2,13 @@
 
 The paper's algorithm (``make_optimizer('paper', restart_every=4)``) learns the ERS-7 forward
 gait from ``config/gaits/ers7_initial.yaml`` for ``evaluations`` 5 s trials
-(:func:`~aibo_gait_ros.core.evaluate.run_trial`, noise seed 1000·seed + k), once per variant
+(:func:`~aibo_gait_ros.core.trial.walk.run_trial`, noise seed 1000·seed + k), once per variant
 and seed:
 
 * ``swing`` (the baseline, measured in the same run): the assessor's fitness, the paper's
   swing-compensated odometry;
 * ``swing_forearm``: the assessor's fitness choice of that name: per step, x and y are the
-  mean of the swing odometry's and the front legs' cowling measurement (core.forearm_odometry,
+  mean of the swing odometry's and the front legs' cowling measurement (core.odometry.forearm,
   core.odometry.step_speeds).
 
 The best individual by fitness and the start gait are each re-walked on 3 fresh seeds; the
@@ -25,12 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
-from aibo_gait_ros.core.fitness import FitnessConfig
-from aibo_gait_ros.core.optimizers import make_optimizer, run as run_optimizer
+from aibo_gait_ros.core.evolution.registry import make_optimizer
+from aibo_gait_ros.core.evolution.registry import run as run_optimizer
+from aibo_gait_ros.core.fitness.config import FitnessConfig
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import FRAME_DT
+from aibo_gait_ros.core.requests import as_fast_as_possible
+from aibo_gait_ros.core.robot.config import FRAME_DT
 from aibo_gait_ros.core.schema import gait_from_array, load_gait, load_schema
+from aibo_gait_ros.core.trial.walk import run_trial, truth_speed
 
 BASELINE = 'swing'
 VARIANTS = ('swing', 'swing_forearm')

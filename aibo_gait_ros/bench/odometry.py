@@ -17,7 +17,7 @@ Every run is walked on three seeds (fresh trials: sensor noise and a perturbed s
 the errors are their mean, with the worst seed and each seed's value in the JSON.
 
 Calibrated variants (``calibrate=True``, the default): for every (robot, gait) of RUNS a
-calibration (core.odometry_calibration: per-axis gains, weighted least squares against the
+calibration (core.odometry.calibration: per-axis gains, weighted least squares against the
 truth) is fitted on walks with seeds 101–103 — never an evaluated seed — and
 applied to the evaluated runs: ``exact_cal`` (the exact variant's gains), ``exact_blend``
 (the same gains, odom's ``heading_source: blend``: the executed turn rate plus the feet's
@@ -27,7 +27,7 @@ and the cross terms of OdometryConfig.cross: y from x, x from y, θ from y), ``e
 ``rigid_table`` (gains, cross terms and the slip table of OdometryConfig.slip_table: each
 calibration walk's remaining error, added near its executed request), and ``rigid_walks``:
 the same fitted as a team calibrates a real robot, from each walk's end pose alone
-(core.odometry_calibration.calibrate_from_walks, no per-step truth). The slippery runs use
+(core.odometry.calibration.calibrate_from_walks, no per-step truth). The slippery runs use
 the normal carpet's calibration (a team calibrates on its carpet, then the carpet changes).
 
 Goals (issue 5): ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better than
@@ -43,14 +43,20 @@ from typing import Any
 
 import numpy as np
 
-from aibo_gait_ros.core.evaluate import Trial, relative_pose, run_trial, slippery
-from aibo_gait_ros.core.odometry import OdometryConfig, _advance, calibrated_twist, step_speeds
-from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, calibrate_from_walks,
-                                                     calibration_walks, fit_calibration,
-                                                     merge_samples, step_samples, trial_walk)
+from aibo_gait_ros.core.odometry.calibration import (
+    OdometryCalibration,
+    fit_calibration,
+    merge_samples,
+)
+from aibo_gait_ros.core.odometry.config import OdometryConfig
+from aibo_gait_ros.core.odometry.pose import advance, calibrated_twist, relative_pose
+from aibo_gait_ros.core.odometry.steps import step_speeds
+from aibo_gait_ros.core.odometry.walks import calibrate_from_walks
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import load_robot
+from aibo_gait_ros.core.robot.config import load_robot
 from aibo_gait_ros.core.schema import load_gait
+from aibo_gait_ros.core.trial.calibration import calibration_walks, step_samples, trial_walk
+from aibo_gait_ros.core.trial.walk import Trial, run_trial, slippery
 
 VARIANTS = ('exact', 'paper', 'swing', 'forward', 'exact_forearm', 'rigid')
 CALIBRATED = ('exact_cal', 'exact_blend', 'forward_cal', 'rigid_cal', 'exact_table',
@@ -69,7 +75,7 @@ RUNS = (
     ('ers7_sideways', 'ers7', 'ers7_initial', (0.0, 0.3, 0.0), None, 'sideways'),
     ('ers7_turning', 'ers7', 'ers7_initial', (0.0, 0.0, 2.0), None, 'turning'),
     ('ers7_forward_turning', 'ers7', 'ers7_initial', (0.3, 0.0, 1.0), None, 'turning'),
-    # not one of the calibration walks' motions (core.odometry_calibration.MOTIONS): how a
+    # not one of the calibration walks' motions (core.odometry.calibration.MOTIONS): how a
     # slip table fitted on those carries over to a motion between them
     ('ers7_curve_off_table', 'ers7', 'ers7_initial', (0.45, 0.1, -0.5), None, 'turning'),
     ('ers7_forward_slippery_0.25', 'ers7', 'ers7_initial', (0.6, 0.0, 0.0), 0.25, 'straight'),
@@ -149,7 +155,7 @@ def evaluate_trial(trial: Trial, skip: float = 1.0,
                 bias = new_bias
             else:
                 tw = s.executed if np.all(np.isfinite(s.executed)) else np.zeros(3)
-            pose, _ = _advance(pose, tw, s.duration)
+            pose, _ = advance(pose, tw, s.duration)
         err = pose - final
         err[2] = math.remainder(err[2], 2 * math.pi)
         out[v] = {

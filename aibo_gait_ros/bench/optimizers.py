@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from aibo_gait_ros.core.optimizers import OPTIMIZERS, make_optimizer, run as run_optimizer
+from aibo_gait_ros.core.evolution.registry import OPTIMIZERS, make_optimizer
+from aibo_gait_ros.core.evolution.registry import run as run_optimizer
 
 DIM = 26
 SCALE = 10.0 ** np.linspace(-1.0, 1.5, DIM)

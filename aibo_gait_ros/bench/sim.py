@@ -15,7 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from aibo_gait_ros.core.robot import FRAME_DT, LEGS, load_robot
+from aibo_gait_ros.core.robot.config import FRAME_DT, LEGS, load_robot
 from aibo_gait_ros.core.sim import AiboSim, SimOptions, standing_pose
 
 

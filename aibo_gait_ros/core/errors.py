@@ -26,6 +26,11 @@ class CandidateError(OptimizerError, KeyError):
     """tell()/release() named a candidate that is not an untold member of the current batch."""
 
 
+class ManagerError(AiboGaitError, ValueError):
+    """Inconsistent evolution-manager settings, a robot name that is not configured, or an
+    unusable checkpoint / run directory."""
+
+
 class OdometryError(AiboGaitError, ValueError):
     """Odometry was given inputs of the wrong shape, or inconsistent settings."""
 

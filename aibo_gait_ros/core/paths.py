@@ -5,6 +5,8 @@ import os
 import sys
 from pathlib import Path
 
+from aibo_gait_ros.core.errors import AiboGaitError
+
 PACKAGE = 'aibo_gait_ros'
 
 
@@ -39,8 +41,17 @@ def config_dir() -> Path:
     return share_dir() / 'config'
 
 
+#: each robot's start gait in config/gaits/: the ERS-7's hand-tuned set, and Table 1's initial
+#: set of the paper for the ERS-210
+DEFAULT_GAITS = {'ers7': 'ers7_initial', 'ers210': 'ers210_table1_initial'}
+
+
 def default_gait(robot: str) -> Path:
-    """The start gait of ``robot``: the ERS-7's hand-tuned set, or Table 1's initial set of the
-    paper (ERS-210)."""
-    name = 'ers7_initial' if robot == 'ers7' else 'ers210_table1_initial'
+    """The start gait of ``robot`` (:data:`DEFAULT_GAITS`): the one lookup every node and
+    command uses. A robot without one is a :class:`~aibo_gait_ros.core.errors.AiboGaitError`."""
+    try:
+        name = DEFAULT_GAITS[robot]
+    except KeyError:
+        raise AiboGaitError(f'no default gait for robot {robot!r} (known: '
+                            f'{", ".join(sorted(DEFAULT_GAITS))}); give a gait file') from None
     return config_dir() / 'gaits' / f'{name}.yaml'

@@ -75,3 +75,8 @@ def make_scenario(name: str, *, robot: str = 'ers7', speed: float | None = None,
     if robot not in AS_FAST_AS_POSSIBLE:
         raise ScenarioError(f'unknown robot {robot!r}; choose one of {sorted(AS_FAST_AS_POSSIBLE)}')
     return SCENARIOS[name](robot=robot, speed=speed, request=request, rng=rng)
+
+
+def as_fast_as_possible(robot_name: str) -> tuple[float, float, float]:
+    """DESIGN.md §2: 0.6 m/s (ERS-7), 0.45 m/s (ERS-210) forward."""
+    return (0.6 if robot_name == 'ers7' else 0.45, 0.0, 0.0)

@@ -5,72 +5,79 @@ import dataclasses
 import json
 import sys
 import time
-from pathlib import Path
 
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from builtin_interfaces.msg import Time
-
 from aibo_gait_ros.conversions import (float_to_stamp, genes_to_gait_msg, msg_to_report,
                                        stamp_to_float, status_to_msg)
-from aibo_gait_ros.core.manager import (
-    EvolutionManager, ManagerError, ManagerSettings, RunFiles, build_optimizer, seed_genes,
-)
-from aibo_gait_ros.core.optimizers import optimizer_from_state
-from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.schema import load_gait, load_schema
+from aibo_gait_ros.core.errors import ManagerError
+from aibo_gait_ros.core.evolution.registry import OPTIMIZERS
+from aibo_gait_ros.core.evolution.run_start import RunRequest, open_run
+from aibo_gait_ros.core.robot.config import ROBOT_NAMES
+from aibo_gait_ros.core.schema import load_schema
 from aibo_gait_ros.msg import EvolutionStatus, FitnessReport, GaitParameters
-from aibo_gait_ros.nodes._common import latched_qos, reliable_qos, run_node
+from aibo_gait_ros.nodes.common import EXECUTOR, latched_qos, reliable_qos, run_node
+from aibo_gait_ros.nodes.parameters import Param, declare, documented
 
-DEFAULT_GAITS = {'ers7': 'ers7_initial.yaml', 'ers210': 'ers210_table1_initial.yaml'}
+PARAMETERS = (
+    EXECUTOR,
+    Param('run_id', '',
+          "first part of every gait id; '': run-<local date-time> (on resume: the checkpoint's)"),
+    Param('optimizer', 'paper',
+          "paper (Röfer 2004), cmaes, one_plus_one, kohl_stone or random (core.evolution)",
+          choices=tuple(OPTIMIZERS)),
+    Param('seed', 0, "seeds the optimizer's random generator", 0, 2**31 - 1),
+    Param('population_size', 15,
+          'population (paper), lambda (cmaes), policies per iteration (kohl_stone), batch size '
+          '(random); unused by one_plus_one', 1, 10000),
+    Param('optimizer_options', '{}',
+          "JSON object of further settings of the optimizer's settings dataclass, e.g. "
+          '{"include_seed": true}'),
+    Param('reevaluation', '',
+          "JSON object of the re-evaluation wrapper's settings, e.g. {\"top_k\": 3}; '': none"),
+    Param('robot', 'ers7', 'robot model: its start gait, and the robot named in best_gait.yaml',
+          choices=ROBOT_NAMES),
+    Param('initial_gait', '',
+          "gait YAML the population is created from; '': the robot's start gait in config/gaits/"),
+    Param('seed_from', '',
+          "an earlier run's best_gait.yaml or results directory: its best individual replaces "
+          "initial_gait (the paper's battery-empty procedure); '': none"),
+    Param('robots', [''], "robot namespaces; '': the node's own namespace"),
+    Param('out_dir', '', "results directory; '': aibo_gait_results/<run_id>"),
+    Param('resume', False,
+          "continue from out_dir's checkpoint.json (a new run, with a warning, if there is none); "
+          'without it an existing checkpoint is refused'),
+    Param('max_evaluations', 0,
+          'evaluation budget: once reached the final files are written and "done" is logged; '
+          '0: no limit (changeable while running)', 0, 10**9),
+    Param('timeout', 120.0,
+          's on the steady clock without a usable report after which an attempt fails and its '
+          'individual is re-queued (changeable while running)', 0.001, 86400.0),
+    Param('max_attempts', 5,
+          'failed attempts (invalid reports, timeouts) of one individual before it is told the '
+          'floor fitness 5e-324 (changeable while running)', 1, 1000),
+    Param('status_period', 1.0, 's (steady clock) between evolution/status messages',
+          0.001, 3600.0),
+    Param('handoff_delay', 1.0,
+          "s of the robot's sim time after a fitness report at which the next individual takes "
+          'over (GaitParameters.header.stamp = report stamp + this; a zero stamp before the '
+          "robot's first report): deterministic gait switches", 0.0, 60.0),
+)
 
 
 def _topic(ns: str, name: str) -> str:
     return f'{ns.rstrip("/")}/{name}' if ns else name
 
 
+@documented(PARAMETERS)
 class EvolutionManagerNode(Node):
-    """Runs the optimizer against one or several robots (core.manager does the bookkeeping).
+    """Runs the optimizer against one or several robots (core.evolution.manager does the bookkeeping).
 
     Parameters:
-        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
-            EventsExecutor (nodes/_common.py).
-        run_id (str, ''): first part of every gait id; '' = ``run-<local date-time>`` (on resume:
-            the checkpoint's).
-        optimizer (str, 'paper'): ``paper`` (Röfer 2004), ``cmaes``, ``one_plus_one``,
-            ``kohl_stone``, ``random`` (core.optimizers).
-        seed (int, 0): seeds the optimizer's random generator.
-        population_size (int, 15): population (paper), λ (cmaes), policies per iteration
-            (kohl_stone), batch size (random); unused by one_plus_one.
-        optimizer_options (str, '{}'): JSON object of further settings of the optimizer's
-            settings dataclass, e.g. ``{"include_seed": true}`` (on the command line quote it
-            for YAML: ``-p optimizer_options:='{"include_seed": true}'``).
-        reevaluation (str, ''): JSON object of ReEvaluationSettings to wrap the optimizer in the
-            re-evaluation wrapper ('' = none), e.g. ``{"top_k": 3}``.
-        robot (str, 'ers7'): robot model: default initial gait, written into best_gait.yaml.
-        initial_gait (str, ''): gait YAML the population is created from; '' = the robot's
-            starting gait in config/gaits/.
-        seed_from (str, ''): an earlier run's best_gait.yaml or results directory; its best
-            individual replaces initial_gait (the paper's "battery empty" procedure).
-        robots (str[], ['']): robot namespaces; '' = the node's own namespace.
-        out_dir (str, ''): results directory; '' = ``aibo_gait_results/<run_id>``.
-        resume (bool, false): continue from ``out_dir``'s checkpoint.json (a fresh start, with a
-            warning, if there is none). Without it an existing checkpoint is refused.
-        max_evaluations (int, 0): evaluation budget; when reached the final files are written,
-            "done" is logged and status keeps being published; 0 = no limit.
-        timeout (float, 120.0): s on the steady clock without a usable report after which an
-            attempt fails and its individual is re-queued (generous: pauses and too-slow
-            stretches only make an assessment longer).
-        max_attempts (int, 5): failed attempts (invalid reports, timeouts) of one individual
-            before it is told the floor fitness 5e-324.
-        status_period (float, 1.0): s between status messages (steady clock).
-        handoff_delay (float, 1.0): s of the robot's sim time after a fitness report at which
-            the next individual takes over (GaitParameters.header.stamp = report stamp + this;
-            a zero stamp before the robot's first report): deterministic gait switches.
-        max_evaluations, timeout and max_attempts may be changed while running (e.g. a larger
-        budget); every other parameter is fixed for a run.
+        {PARAMETERS}
 
     Publishes:
         <ns>/gait_parameters (aibo_gait_ros/GaitParameters): per robot, the individual to walk,
@@ -83,87 +90,35 @@ class EvolutionManagerNode(Node):
         <ns>/fitness (aibo_gait_ros/FitnessReport): per robot; reliable, depth 50. Reports with
             unknown or closed ids, NaN fitness or duplicates are logged and ignored.
 
-    Files (out_dir): history.csv, checkpoint.json, best_gait.yaml (core.manager).
+    Files (out_dir): history.csv, checkpoint.json, best_gait.yaml (core.evolution.manager).
     """
 
     def __init__(self, **kw) -> None:
         super().__init__('evolution_manager', **kw)
-        p = self.declare_parameter
-        run_id = str(p('run_id', '').value)
-        name = str(p('optimizer', 'paper').value)
-        seed = int(p('seed', 0).value)
-        population = int(p('population_size', 15).value)
-        options = self._json_param('optimizer_options', str(p('optimizer_options', '{}').value))
-        reeval_text = str(p('reevaluation', '').value)
-        reevaluation = self._json_param('reevaluation', reeval_text) if reeval_text else None
-        self.robot_model = str(p('robot', 'ers7').value)
-        initial = str(p('initial_gait', '').value)
-        seed_from = str(p('seed_from', '').value)
-        robots = tuple(str(r) for r in p('robots', ['']).value)
-        out_dir = str(p('out_dir', '').value)
-        resume = bool(p('resume', False).value)
-        budget = int(p('max_evaluations', 0).value)
-        timeout = float(p('timeout', 120.0).value)
-        max_attempts = int(p('max_attempts', 5).value)
-        status_period = float(p('status_period', 1.0).value)
-        self._handoff_delay = float(p('handoff_delay', 1.0).value)
+        v = declare(self, PARAMETERS)
+        options = self._json_param('optimizer_options', v['optimizer_options'])
+        reevaluation = (self._json_param('reevaluation', v['reevaluation'])
+                        if v['reevaluation'] else None)
+        self.robot_model = v['robot']
+        robots = tuple(str(r) for r in v['robots'])
+        timeout = float(v['timeout'])
+        self._handoff_delay = float(v['handoff_delay'])
         self._robot_time: dict[str, float] = {}
-        if not status_period > 0:
-            raise ManagerError(f'status_period must be > 0 s, got {status_period}')
-
         self.schema = load_schema()
-        log = self.get_logger()
-        if not run_id and not (resume and out_dir):
-            run_id = time.strftime('run-%Y%m%d-%H%M%S')
-        directory = Path(out_dir) if out_dir else Path('aibo_gait_results') / run_id
-        self.files = RunFiles(directory, self.schema.names)
-        abandoned: list[str] = []
-        if resume and self.files.has_checkpoint():
-            data = self.files.load_checkpoint()
-            saved_run = data['manager']['settings']['run_id']
-            if run_id and run_id != saved_run:
-                raise ManagerError(f'{directory} holds run {saved_run!r}, not {run_id!r}')
-            run_id = saved_run
-            settings = ManagerSettings(run_id=run_id, robots=robots, timeout=timeout,
-                                       max_attempts=max_attempts,
-                                       max_evaluations=budget if budget > 0 else None)
-            self.core, abandoned = EvolutionManager.from_checkpoint(
-                data, optimizer_from_state(data['optimizer']), settings)
-            log.info(f'resumed run {run_id} from {self.files.checkpoint_path}: generation '
-                     f'{self.core.generation}, {self.core.evaluations} evaluations, '
-                     f'{self.core.history_rows} history rows; abandoned in flight: '
-                     f'{", ".join(abandoned) or "none"}')
-        else:
-            if self.files.has_checkpoint():
-                raise ManagerError(f'{self.files.checkpoint_path} exists: pass resume:=true to '
-                                   f'continue that run, or another out_dir')
-            if resume:
-                log.warning(f'resume requested but {self.files.checkpoint_path} does not exist: '
-                            f'starting a new run')
-            run_id = run_id or time.strftime('run-%Y%m%d-%H%M%S')
-            if seed_from:
-                x0, source = seed_genes(seed_from, self.schema)
-            else:
-                path = Path(initial) if initial else (
-                    config_dir() / 'gaits' / DEFAULT_GAITS.get(self.robot_model, 'ers7_initial.yaml'))
-                x0, source = load_gait(path, self.schema).as_array(self.schema), str(path)
-            optimizer = build_optimizer(name, x0, self.schema, seed=seed,
-                                        population_size=population, options=options,
-                                        reevaluation=reevaluation)
-            settings = ManagerSettings(run_id=run_id, robots=robots, timeout=timeout,
-                                       max_attempts=max_attempts,
-                                       max_evaluations=budget if budget > 0 else None)
-            self.core = EvolutionManager(optimizer, settings, self.schema.names)
-            self.files.start()
-            self.files.write_checkpoint(self.core)
-            log.info(f'new run {run_id}: optimizer {name} (seed {seed}, population {population}) '
-                     f'from {source}; robots {[r or "." for r in robots]}; results in {directory}')
-        self.run_id = run_id
+        budget = int(v['max_evaluations'])
+        run = open_run(RunRequest(
+            out_dir=v['out_dir'], run_id=v['run_id'], resume=bool(v['resume']), robots=robots,
+            optimizer=v['optimizer'], seed=int(v['seed']),
+            population_size=int(v['population_size']), options=options,
+            reevaluation=reevaluation, robot=self.robot_model, initial_gait=v['initial_gait'],
+            seed_from=v['seed_from'], timeout=timeout, max_attempts=int(v['max_attempts']),
+            max_evaluations=budget if budget > 0 else None), self.schema)
+        for level, message in run.log:
+            getattr(self.get_logger(), level)(message)
+        self.core, self.files, self.run_id = run.manager, run.files, run.run_id
         self._done_logged = False
         self._connected: dict[str, bool] = {}
-        # read by run_node (nodes/_common.py); declared here, before the callback below
-        # that keeps every other parameter fixed for a run
-        p('executor', 'single_threaded')
+        # every parameter but the budget, timeout and attempts is fixed for a run
         self.add_on_set_parameters_callback(self._on_set)
 
         self._gait_pubs = {r: self.create_publisher(GaitParameters, _topic(r, 'gait_parameters'),
@@ -175,7 +130,7 @@ class EvolutionManagerNode(Node):
                                      reliable_qos(50))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(1.0, max(0.05, timeout / 20.0)), self._check_timeouts, clock=steady)
-        self.create_timer(status_period, self._publish_status, clock=steady)
+        self.create_timer(float(v['status_period']), self._publish_status, clock=steady)
         self._advance()
 
     def _on_set(self, params) -> SetParametersResult:

@@ -1,9 +1,8 @@
-"""The fitness assessor: one FitnessReport per walked individual (issue 6, DESIGN.md §2–§3)."""
+"""The fitness assessor: one FitnessReport per walked individual (eqs. 13–15)."""
 from __future__ import annotations
 
 import math
 import sys
-from collections import deque
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -16,15 +15,70 @@ from aibo_gait_ros.conversions import (IMU_FIELDS, STEP_PHASE_FIELDS, InputMessa
                                        fitness_result_to_msg, float_to_stamp,
                                        imu_to_acceleration, msg_to_step_result,
                                        stamp_to_float, step_phase_to_sample)
-from aibo_gait_ros.core.errors import FitnessError
-from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig, FitnessResult
+from aibo_gait_ros.core.fitness.assessor import FitnessAssessor, FitnessResult
+from aibo_gait_ros.core.fitness.config import FitnessConfig, fitness_odometry_for
+from aibo_gait_ros.core.fitness.pause import PauseMatcher
+from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
+from aibo_gait_ros.core.robot.config import ROBOT_NAMES
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
                                StepPhase)
-from aibo_gait_ros.nodes._common import (EXECUTORS, declare_gate_timeout, declare_readers,
-                                         latched_qos, reliable_qos,
-                                         run_node, subscribe_fields, subscribe_when_connected)
+from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
+                                        subscribe_fields)
+from aibo_gait_ros.nodes.parameters import Param, declare, documented
+from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
+                                         subscribe_when_connected)
+
+D = FitnessConfig()      # the core's defaults are the parameters' defaults
+PARAMETERS = (
+    EXECUTOR,
+    Param('robot', 'ers7', 'the robot model: sets the default fitness_odometry',
+          choices=ROBOT_NAMES),
+    Param('alpha', D.alpha, 'm/rad, weight of the rotation error in eq. (13)', 0.0, 1e3),
+    Param('beta', D.beta, 's/m, weight of the motion error in eq. (15)', 0.0, 1e4),
+    Param('gamma', D.gamma, 's²/m, weight of the vibration in eq. (15)', 0.0, 1e4),
+    Param('phi', D.phi, 'offset of eq. (15)', -1e3, 1e3),
+    Param('transition', D.transition, 's of valid time ignored at the start of an individual',
+          0.0, 3600.0),
+    Param('assess', D.assess, 's of valid time assessed after the transition', 0.008, 3600.0),
+    Param('fitness_odometry', None,
+          "the speeds eq. (13) compares with the request: swing (eq. 12 + 6–8, the paper's), "
+          'paper (eq. 1 + 6–8), exact (the exact variant), swing_forearm / exact_forearm (x and y '
+          "averaged with the forearms' measurement), rigid; default per robot: "
+          + ', '.join(f'{r} {fitness_odometry_for(r)}' for r in ROBOT_NAMES),
+          choices=ODOMETRY_SOURCES, default_from=lambda v: fitness_odometry_for(v['robot'])),
+    Param('min_linear', D.min_linear,
+          'm/s; a request (as asked) below this and below min_angular is too slow to judge a '
+          'gait: that time does not count', 0.0, 10.0),
+    Param('min_angular', D.min_angular, 'rad/s; see min_linear', 0.0, 100.0),
+    Param('count_contact_invalid', D.count_contact_invalid,
+          "steps invalid only for lack of contact count with the paper's numbers instead of "
+          'being skipped'),
+    Param('result_wait', D.result_wait,
+          "s of step clock past the window's end to wait for late steps", 0.0, 3600.0),
+    Param('fall_tilt_deg', math.degrees(D.fall_tilt),
+          'deg; a fall is the filtered accelerometer this far from body +z for fall_time',
+          0.0, 180.0),
+    Param('fall_time', D.fall_time, 's of IMU time the fall tilt must last', 0.0, 3600.0),
+    Param('sensor_timeout', D.sensor_timeout,
+          's of steady time without step_phase or imu: the running individual is reported '
+          'sensor_timeout', 0.001, 3600.0),
+    Param('poll_period', 0.1, 's, steady-clock period of the timeout check', 0.001, 60.0),
+    Param('edge_wait', 0.5,
+          's on the steady clock a ~/pause call waits for its stamped edge on back_switch/edge '
+          '(published just before the call) while that topic has a publisher; then the pause '
+          'takes effect at the newest step_phase seen. Not on executor events (rclpy\'s '
+          'EventsExecutor does not finish a coroutine callback): there a call is answered at '
+          'once, at its edge\'s stamp if the edge came first', 0.0, 60.0),
+    Param('queue_depth', 1000,
+          'depth of the reliable input subscriptions (8 s of 8 ms frames)', 1, 100000),
+    Param('progress_period', 0.1, 's of sim time between fitness/progress messages',
+          0.0, 3600.0),
+    WAIT_FOR_READERS,
+    GATE_TIMEOUT,
+)
 
 
+@documented(PARAMETERS)
 class FitnessAssessorNode(Node):
     """Assesses each individual over a window of its steps (eqs. 13–15) and reports it.
 
@@ -33,43 +87,7 @@ class FitnessAssessorNode(Node):
     timeout runs on a STEADY-clock timer, so it fires even when sim time stops.
 
     Parameters:
-        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
-            EventsExecutor (nodes/_common.py; the learn graph's choice).
-        alpha (float, 0.1): m/rad, weight of the rotation error in eq. (13).
-        beta (float, 20.0): s/m, weight of the motion error in eq. (15).
-        gamma (float, 0.1): s²/m, weight of the vibration in eq. (15).
-        phi (float, 9.0): offset of eq. (15).
-        transition (float, 2.0): s of valid time ignored at the start of an individual.
-        assess (float, 3.0): s of valid time assessed after it.
-        odometry (str, 'swing'): measured speeds used: swing (eq. 12 + 6–8, the paper's),
-            paper (eq. 1 + 6–8), exact (the exact variant), or swing_forearm / exact_forearm
-            (x and y averaged with ``StepOdometry.measured_forearm``; not the paper's).
-        min_linear (float, 0.05), min_angular (float, 0.3): m/s, rad/s; a request (as asked)
-            below both is too slow to judge a gait: that time does not count.
-        count_contact_invalid (bool, true): steps invalid only for lack of contact count with
-            the paper's numbers (nothing measured) instead of being skipped.
-        result_wait (float, 3.0): s of step clock past the window's end to wait for late steps.
-        fall_tilt_deg (float, 60.0), fall_time (float, 1.0): a fall is the filtered
-            accelerometer this far from body +z for this long (IMU time).
-        sensor_timeout (float, 2.0): s of STEADY time without step_phase or imu → the running
-            individual is reported ``sensor_timeout``.
-        poll_period (float, 0.1): s, steady-clock period of the timeout check.
-        edge_wait (float, 0.5): s on the steady clock a ~/pause call waits for its stamped
-            edge on back_switch/edge (published just before the call) while that topic has a
-            publisher; without one the pause takes effect at the newest step_phase seen. Not
-            on ``executor:=events`` (rclpy's EventsExecutor does not finish a coroutine
-            callback): there a call is answered at once, at its edge's stamp if it came first.
-        queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of frames:
-            under heavy load 250 lost step_phase samples).
-        progress_period (float, 0.1): s of sim time between ``fitness/progress`` messages.
-        wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
-            once they read ``fitness`` (matched) and an ``imu`` sample has arrived (the learn graph's
-            start-up gate, ``_common.StartGate``: the engine answers no frame until its
-            step_phase writer has matched this node).
-        gate_timeout (float, 0.0): s on the steady clock; a start-up gate still shut then ends
-            the process with exit code 3 and a one-line reason, so that a supervisor starts it
-            anew (``_common.StartGate``: Fast DDS shared memory may never deliver to a process
-            restarted after a kill -9). 0: wait forever.
+        {PARAMETERS}
 
     Subscribes:
         step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
@@ -99,67 +117,54 @@ class FitnessAssessorNode(Node):
 
     def __init__(self, **kw) -> None:
         super().__init__('fitness_assessor', **kw)
-        p = self.declare_parameter
-        d = FitnessConfig()      # the core's defaults are the parameters' defaults
+        v = declare(self, PARAMETERS)
         self._config = FitnessConfig(
-            alpha=float(p('alpha', d.alpha).value), beta=float(p('beta', d.beta).value),
-            gamma=float(p('gamma', d.gamma).value), phi=float(p('phi', d.phi).value),
-            transition=float(p('transition', d.transition).value),
-            assess=float(p('assess', d.assess).value),
-            odometry=p('odometry', d.odometry).value,
-            min_linear=float(p('min_linear', d.min_linear).value),
-            min_angular=float(p('min_angular', d.min_angular).value),
-            count_contact_invalid=bool(p('count_contact_invalid', d.count_contact_invalid).value),
-            result_wait=float(p('result_wait', d.result_wait).value),
-            fall_tilt=math.radians(float(p('fall_tilt_deg', math.degrees(d.fall_tilt)).value)),
-            fall_time=float(p('fall_time', d.fall_time).value),
-            sensor_timeout=float(p('sensor_timeout', d.sensor_timeout).value))
-        period = float(p('poll_period', 0.1).value)
-        if not period > 0:
-            raise FitnessError(f'poll_period must be > 0 s, got {period}')
-        depth = int(p('queue_depth', 1000).value)
-        self._edge_wait = float(p('edge_wait', 0.5).value)
+            alpha=float(v['alpha']), beta=float(v['beta']), gamma=float(v['gamma']),
+            phi=float(v['phi']), transition=float(v['transition']), assess=float(v['assess']),
+            fitness_odometry=v['fitness_odometry'], min_linear=float(v['min_linear']),
+            min_angular=float(v['min_angular']),
+            count_contact_invalid=bool(v['count_contact_invalid']),
+            result_wait=float(v['result_wait']),
+            fall_tilt=math.radians(float(v['fall_tilt_deg'])), fall_time=float(v['fall_time']),
+            sensor_timeout=float(v['sensor_timeout']))
         self._assessor = FitnessAssessor(self._config)
-        qos = reliable_qos(depth)
+        qos = reliable_qos(int(v['queue_depth']))
         self._pub = self.create_publisher(FitnessReport, 'fitness', reliable_qos(50))
         # latched: an engine that matches late (or restarts) gets the newest frontier at once
         self._progress_pub = self.create_publisher(FitnessProgress, 'fitness/progress',
                                                    latched_qos())
-        self._progress_period = float(p('progress_period', 0.1).value)
-        if not self._progress_period >= 0:
-            raise FitnessError(f'progress_period must be >= 0 s, got {self._progress_period}')
+        self._progress_period = float(v['progress_period'])
         self._progress_sent = -math.inf
         self._last_report = ('', 0.0)
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
         subscribe_fields(self, Imu, 'imu', self._on_imu, qos, IMU_FIELDS)
         subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
-                                 writer=self._pub,
-                                 readers=declare_readers(self),
-                                 give_up_after=declare_gate_timeout(self),
+                                 writer=self._pub, readers=readers(v),
+                                 give_up_after=float(v['gate_timeout']),
                                  delivered={'an imu sample':
                                             lambda: 'imu' not in self._assessor.never_seen},
                                  fields=STEP_PHASE_FIELDS)
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
-        self._edges: deque[tuple[bool, float]] = deque(maxlen=16)
-        self._waiting: deque[tuple[bool, Future, float]] = deque()
+        self._pauses = PauseMatcher(edge_wait=float(v['edge_wait']))
         # its own callback group: while a call waits for its edge, the inputs (default group)
         # are handled; one call at a time (single-threaded: no locks needed)
         # rclpy's EventsExecutor never runs a coroutine callback to its end (a call hung for
         # good): there the pause is answered at once, at the edge's stamp if the edge came first
-        events = self.declare_parameter('executor', EXECUTORS[0]).value == 'events'
+        events = v['executor'] == 'events'
         self.create_service(SetBool, '~/pause', self._on_pause_now if events else self._on_pause,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._never_seen_since: float | None = None
         self._never_seen_warned: float | None = None
-        self.create_timer(period, self._poll, clock=self._steady)
+        self.create_timer(float(v['poll_period']), self._poll, clock=self._steady)
         self._imu_warned = False
         self._last_phase = 0.0
         self.get_logger().info(
             f'assessing {self._config.transition:g} s + {self._config.assess:g} s windows, '
-            f'odometry {self._config.odometry}, sensor timeout {self._config.sensor_timeout:g} s')
+            f'fitness odometry {self._config.fitness_odometry}, sensor timeout '
+            f'{self._config.sensor_timeout:g} s')
 
     # -- callbacks -----------------------------------------------------------------------------
 
@@ -188,30 +193,21 @@ class FitnessAssessorNode(Node):
         self._report(self._assessor.on_imu(stamp, a))
 
     def _on_edge(self, msg: BackSwitchEdge) -> None:
-        edge = (bool(msg.pressed), stamp_to_float(msg.header.stamp))
-        if self._waiting and self._waiting[0][0] == edge[0]:
-            self._waiting.popleft()[1].set_result(edge[1])
-        else:
-            self._edges.append(edge)
-
-    def _claim_edge(self, value: bool) -> float | None:
-        """The stamp of the oldest unclaimed edge to ``value`` (older other edges are stale)."""
-        while self._edges:
-            pressed, stamp = self._edges.popleft()
-            if pressed == value:
-                return stamp
-        return None
+        stamp = stamp_to_float(msg.header.stamp)
+        call = self._pauses.on_edge(bool(msg.pressed), stamp)
+        if call is not None:
+            call.set_result(stamp)
 
     async def _on_pause(self, request: SetBool.Request, response: SetBool.Response
                         ) -> SetBool.Response:
         value = bool(request.data)
-        stamp = self._claim_edge(value)
-        if (stamp is None and self._edge_wait > 0
+        stamp = self._pauses.claim(value)
+        if (stamp is None and self._pauses.edge_wait > 0
                 and self._edge_sub.get_publisher_count() > 0):
             # the bridge publishes the edge just before it calls: wait for it (other callbacks
             # go on meanwhile; the bridge holds sim time until this call is answered)
             future = Future()
-            self._waiting.append((value, future, self._now() + self._edge_wait))
+            self._pauses.wait(value, future, self._now())
             stamp = await future
         return self._apply_pause(value, stamp, response)
 
@@ -219,7 +215,7 @@ class FitnessAssessorNode(Node):
                       ) -> SetBool.Response:
         """``~/pause`` on the EventsExecutor: no waiting for the edge."""
         value = bool(request.data)
-        return self._apply_pause(value, self._claim_edge(value), response)
+        return self._apply_pause(value, self._pauses.claim(value), response)
 
     def _apply_pause(self, value: bool, stamp: float | None, response: SetBool.Response
                      ) -> SetBool.Response:
@@ -239,10 +235,9 @@ class FitnessAssessorNode(Node):
 
     def _poll(self) -> None:
         now = self._now()
-        while self._waiting and now >= self._waiting[0][2]:
-            value, future, _ = self._waiting.popleft()
+        for value, future in self._pauses.expired(now):
             self.get_logger().warning(f'no back_switch/edge for pause({value}) within '
-                                      f'{self._edge_wait:g} s; it takes effect now')
+                                      f'{self._pauses.edge_wait:g} s; it takes effect now')
             future.set_result(None)
         self._warn_never_seen(now)
         self._report(self._assessor.poll(now))

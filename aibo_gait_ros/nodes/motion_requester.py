@@ -10,22 +10,31 @@ from rclpy.node import Node
 
 from aibo_gait_ros.conversions import array_to_twist
 from aibo_gait_ros.core.requests import SCENARIOS, ScenarioError, make_scenario
-from aibo_gait_ros.nodes._common import run_node
+from aibo_gait_ros.core.robot.config import ROBOT_NAMES
+from aibo_gait_ros.nodes.common import EXECUTOR, run_node
+from aibo_gait_ros.nodes.parameters import Param, declare, documented
+
+PARAMETERS = (
+    EXECUTOR,
+    Param('scenario', 'forward',
+          'forward, backward (as fast as possible: more than any gait can do, so the fitness '
+          'measures the shortfall), or fixed (the constant request)', choices=tuple(SCENARIOS)),
+    Param('robot', 'ers7', 'selects the "as fast as possible" speed (ers7 0.6 m/s, ers210 '
+          '0.45 m/s)', choices=ROBOT_NAMES),
+    Param('speed', 0.0, 'm/s; overrides that speed when > 0', 0.0, 10.0),
+    Param('request', [0.0, 0.0, 0.0], "the constant request of fixed: m/s, m/s, rad/s"),
+    Param('rate', 25.0, 'publishing rate, Hz (node clock, so sim time with use_sim_time)',
+          0.01, 1000.0),
+    Param('seed', 0, 'seeds scenarios that draw random requests', 0, 2**62),
+)
 
 
+@documented(PARAMETERS)
 class MotionRequester(Node):
     """Publishes the requested motion of a scenario at a fixed rate.
 
     Parameters:
-        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
-            EventsExecutor (nodes/_common.py; the learn graph's choice).
-        scenario (str, 'forward'): one of ``forward``, ``backward`` (as fast as possible:
-            more than any gait can do, so fitness measures the shortfall), ``fixed``.
-        robot (str, 'ers7'): selects the "as fast as possible" speed (0.6 / 0.45 m/s).
-        speed (float, 0.0): overrides that speed when > 0, m/s.
-        request (float[3], [0, 0, 0]): the constant request of ``fixed`` (m/s, m/s, rad/s).
-        rate (float, 25.0): publishing rate, Hz (node clock, so sim time when use_sim_time).
-        seed (int, 0): seeds scenarios that draw random requests.
+        {PARAMETERS}
 
     Publishes:
         cmd_vel (geometry_msgs/Twist): linear.x, linear.y (m/s), angular.z (rad/s).
@@ -33,14 +42,13 @@ class MotionRequester(Node):
 
     def __init__(self, **kw) -> None:
         super().__init__('motion_requester', **kw)
-        self._scenario_name = self.declare_parameter('scenario', 'forward').value
-        self._robot = self.declare_parameter('robot', 'ers7').value
-        self._speed = float(self.declare_parameter('speed', 0.0).value)
-        self._request = list(self.declare_parameter('request', [0.0, 0.0, 0.0]).value)
-        rate = float(self.declare_parameter('rate', 25.0).value)
-        self._seed = int(self.declare_parameter('seed', 0).value)
-        if not rate > 0:
-            raise ScenarioError(f'rate must be > 0 Hz, got {rate}')
+        v = declare(self, PARAMETERS)
+        self._scenario_name = v['scenario']
+        self._robot = v['robot']
+        self._speed = float(v['speed'])
+        self._request = list(v['request'])
+        rate = float(v['rate'])
+        self._seed = int(v['seed'])
         self._scenario = self._make()
         self.add_on_set_parameters_callback(self._on_set)
         self._pub = self.create_publisher(Twist, 'cmd_vel', 10)

@@ -1,4 +1,4 @@
-"""The odometry estimator: proprioceptive odometry from the hind feet (issue 5, DESIGN.md §2–§3)."""
+"""The odometry estimator: proprioceptive odometry from the hind feet and the forearms."""
 from __future__ import annotations
 
 import json
@@ -17,20 +17,97 @@ from aibo_gait_ros.conversions import (FOOT_CONTACTS_FIELDS, JOINT_STATE_FIELDS,
                                        odom_state_to_msg, stamp_to_float,
                                        step_phase_to_sample, step_result_to_msg)
 from aibo_gait_ros.core.errors import AiboGaitError, OdometryError
-from aibo_gait_ros.core.forearm_odometry import Forearms
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.odometry import (HindFeet, OdometryConfig, OdometryEstimator,
-                                         StepUpdate)
-from aibo_gait_ros.core.odometry_calibration import load_calibration, step_record
-from aibo_gait_ros.core.robot import LEGS, load_robot
+from aibo_gait_ros.core.odometry.calibration import load_calibration
+from aibo_gait_ros.core.odometry.config import (FOREARM_SOURCES, HEADING_SOURCES,
+                                                INVALID_POLICIES, STANCE_VELOCITIES,
+                                                OdometryConfig)
+from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
+from aibo_gait_ros.core.odometry.feet import HindFeet
+from aibo_gait_ros.core.odometry.forearm import Forearms
+from aibo_gait_ros.core.odometry.pose import StepUpdate
+from aibo_gait_ros.core.odometry.step_log import step_record
+from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
+from aibo_gait_ros.core.robot.config import LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
-from aibo_gait_ros.nodes._common import (declare_gate_timeout, declare_readers, reliable_qos,
-                                         run_node,
-                                         subscribe_fields, subscribe_when_connected)
+from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
+from aibo_gait_ros.nodes.parameters import Param, declare, documented
+from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
+                                         subscribe_when_connected)
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
+D = OdometryConfig()     # the core's defaults are the parameters' defaults
+PARAMETERS = (
+    EXECUTOR,
+    Param('robot', 'ers7', 'robot model (config/robots/<robot>.yaml) for the forward kinematics',
+          choices=ROBOT_NAMES),
+    Param('legs', ['lh', 'rh'],
+          'the (left, right) legs whose joint angles and paw switches measure the motion (the '
+          'PWalk gait walks on the front knees, so only the hind paw switches close)'),
+    Param('segmentation', 'step_phase',
+          'step boundaries from step_phase.step_start (step_phase) or from touchdowns of one '
+          'foot (contacts, for an engine that publishes no step phase)',
+          choices=tuple(_SEGMENTATION)),
+    Param('reference_foot', D.reference_foot, 'contacts mode: whose touchdowns delimit steps',
+          choices=('left', 'right')),
+    Param('debounce_frames', D.debounce_frames,
+          'paw-switch runs shorter than this many frames are chatter', 0, 100),
+    Param('max_contact_switches', D.max_contact_switches,
+          'more changes per foot and step: contact_chatter (a scraping swing paw gives 8–10 on '
+          'the simulated carpet)', 2, 1000),
+    Param('min_stance_frames', D.min_stance_frames,
+          'the exact variant counts only contact runs this long as stance', 0, 1000),
+    Param('stance_trim_frames', D.stance_trim_frames,
+          '... less this many frames at each end of a stance run', 0, 100),
+    Param('stance_velocity', D.stance_velocity,
+          "the exact variant's stance-foot velocity: the least-squares slope over the stance "
+          'frames, or the displacement over the contact time', choices=STANCE_VELOCITIES),
+    Param('min_contact_fraction', D.min_contact_fraction,
+          'a foot on the ground less than this fraction of a step: low_contact', 0.0, 0.999),
+    Param('max_gap_frames', D.max_gap_frames,
+          'a gap between frames longer than this many frames: frame_gap', 1.0, 1000.0),
+    Param('radius', 0.0, "m, r of eqs. (6)–(8); 0: the hind feet's mean lateral distance",
+          0.0, 1.0),
+    Param('odom_source', D.odom_source,
+          "the speeds that move odom: rigid (the rigid fit over the hind paws and the forearm "
+          'contacts; needs forearm), exact, swing, paper, or swing_forearm / exact_forearm (x, y '
+          "averaged with the forearms' measurement)", choices=ODOMETRY_SOURCES),
+    Param('forearm', True,
+          "also measure the body's speed from the front legs' angles (StepOdometry."
+          'measured_forearm and measured_rigid; needs legs lh, rh, whose switches gate the '
+          'diagonal forearms); a frame without the front angles still counts for the hind feet'),
+    Param('invalid_policy', D.invalid_policy,
+          'an invalid step moves odom by the executed request (forward, with 10x the noise) or '
+          'not at all (hold)', choices=INVALID_POLICIES),
+    Param('scale', list(D.scale), "calibration gains on odom's (x, y, theta) twist"),
+    Param('cross', list(D.cross),
+          'calibration cross terms on the same twist: x += c0*y, y += c1*x, theta += c2*y'),
+    Param('rigid_trim', D.rigid_trim,
+          "measured_rigid averages each contact's per-frame velocities without this fraction at "
+          'both ends', 0.0, 0.49),
+    Param('heading_source', D.heading_source,
+          "odom's turn rate from the feet (measured), from the executed request (executed), or "
+          "the executed one corrected by the feet's low-passed disagreement (blend)",
+          choices=HEADING_SOURCES),
+    Param('calibration_file', '',
+          'a calibration YAML (aibo-gait calibrate-odometry): its odom_source, heading_source, '
+          "gains, cross terms, slip table and step noise replace the parameters above; '': none"),
+    Param('odom_rate', 0.0,
+          'Hz (message time) at which odom is published; 0: every joint_states frame. Between '
+          "steps the pose is dead-reckoned with the last step's twist", 0.0, 1000.0),
+    Param('frame_id', 'odom', "REP-105 frame of odom's pose"),
+    Param('child_frame_id', 'base_link', "REP-105 frame of odom's twist"),
+    Param('step_log', '',
+          'a file to which every published step is appended as one JSON line, flushed per step '
+          "(a real robot's calibration walks for aibo-gait calibrate-odometry --walks); '': none"),
+    Param('queue_depth', 1000,
+          'depth of the reliable input subscriptions (8 s of 8 ms frames)', 1, 100000),
+    WAIT_FOR_READERS,
+    GATE_TIMEOUT,
+)
 
 
+@documented(PARAMETERS)
 class OdometryEstimatorNode(Node):
     """Measures each complete step from joint angles and paw switches; integrates ``odom``.
 
@@ -40,66 +117,7 @@ class OdometryEstimatorNode(Node):
     node clock is not used for any computation.
 
     Parameters:
-        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
-            EventsExecutor (nodes/_common.py; the learn graph's choice).
-        robot (str, 'ers7'): robot model (``config/robots/<robot>.yaml``) for the forward
-            kinematics: ``ers7`` or ``ers210``.
-        legs (str[2], ['lh', 'rh']): the (left, right) legs whose joint angles and paw
-            switches measure the motion (the PWalk gait walks on the front knees, so only
-            the hind paw switches close).
-        segmentation (str, 'step_phase'): step boundaries from ``step_phase.step_start``
-            (``step_phase``) or from touchdowns of one foot (``contacts``, for an engine that
-            publishes no step phase).
-        reference_foot (str, 'left'): ``contacts`` mode: whose touchdowns delimit steps.
-        debounce_frames (int, 2): paw-switch runs shorter than this many frames are chatter.
-        max_contact_switches (int, 16): more changes per foot and step → ``contact_chatter``
-            (a scraping swing paw gives 8–10 on the simulated carpet).
-        min_stance_frames (int, 6), stance_trim_frames (int, 1): the exact variant counts
-            only contact runs this long, less this many frames at each end, as stance.
-        stance_velocity (str, 'slope'): the exact variant's stance-foot velocity: the
-            least-squares slope over the stance frames, or ``displacement`` over contact time.
-        min_contact_fraction (float, 0.05): a foot on the ground less than this → ``low_contact``.
-        max_gap_frames (float, 1.5): a gap between frames longer than this marks ``frame_gap``.
-        radius (float, 0.0): r of eqs. (6)–(8), m; 0: the hind feet's mean lateral distance.
-        odom_source (str, 'exact'): the speeds that move ``odom``: exact, swing, paper, or
-            swing_forearm / exact_forearm (x, y averaged with ``measured_forearm``), or rigid
-            (``measured_rigid``: the rigid fit over the hind paws and the forearm contacts;
-            with a calibration that has cross terms, the best on the simulated ERS-7, see
-            docs/NOTES-odometry-fitness.md).
-        forearm (bool, true): also measure the body's speed from the front legs' angles
-            (``StepOdometry.measured_forearm``, core/forearm_odometry.py; needs ``legs`` lh, rh,
-            whose switches gate the diagonal forearms). A frame without the front joints' angles
-            still counts for the hind feet; its step's ``measured_forearm`` is NaN.
-        invalid_policy (str, 'forward'): an invalid step moves ``odom`` by the executed
-            request (``forward``, with 10× the noise) or not at all (``hold``).
-        scale (float[3], [1, 1, 1]): calibration gains on ``odom``'s (x, y, θ) twist.
-        cross (float[3], [0, 0, 0]): calibration cross terms on the same twist: x += c₀·y,
-            y += c₁·x, θ += c₂·y (a gait that crabs, or turns while walking sideways).
-        rigid_trim (float, 0.2): ``measured_rigid`` averages each contact's per-frame
-            velocities without this fraction at both ends.
-        heading_source (str, 'measured'): ``odom``'s turn rate from the hind feet
-            (``measured``), from the executed request (``executed``), or the executed one
-            corrected by the feet's low-passed disagreement (``blend``; core OdometryConfig).
-        calibration_file (str, ''): a calibration YAML (``aibo-gait calibrate-odometry``, or
-            written by hand); when set, its odom_source, heading_source, gains (also of the
-            executed turn rate), cross terms, slip table and step noise replace the parameters
-            above and the twist covariance.
-        odom_rate (float, 0.0): Hz (message time) at which ``odom`` is published; 0: every
-            ``joint_states`` frame. Between steps the pose is dead-reckoned with the last
-            step's twist; each step's measurement replaces that prediction.
-        frame_id (str, 'odom'), child_frame_id (str, 'base_link'): REP-105 frames of ``odom``.
-        step_log (str, ''): a file to which every published step is appended as one JSON line
-            (core.odometry_calibration.step_record), flushed per step: a real robot's
-            calibration walks for ``aibo-gait calibrate-odometry --walks``. '': none.
-        queue_depth (int, 1000): depth of the reliable input subscriptions (8 s of 8 ms frames).
-        wait_for_readers (str[], ['']): node names; if given, subscribe to ``step_phase`` only
-            once they read ``step_odometry`` (matched) and a ``joint_states`` and a ``foot_contacts``
-            message have arrived (the learn graph's start-up gate, ``_common.StartGate``: the
-            engine answers no frame until its step_phase writer has matched this node).
-        gate_timeout (float, 0.0): s on the steady clock; a start-up gate still shut then ends
-            the process with exit code 3 and a one-line reason, so that a supervisor starts it
-            anew (``_common.StartGate``: Fast DDS shared memory may never deliver to a process
-            restarted after a kill -9). 0: wait forever.
+        {PARAMETERS}
 
     Subscribes:
         joint_states (sensor_msgs/JointState): measured angles, rad, names ``<leg>_<joint>``.
@@ -119,60 +137,55 @@ class OdometryEstimatorNode(Node):
 
     def __init__(self, **kw) -> None:
         super().__init__('odometry_estimator', **kw)
-        p = self.declare_parameter
-        robot = load_robot(p('robot', 'ers7').value)
-        legs = tuple(p('legs', ['lh', 'rh']).value)
+        v = declare(self, PARAMETERS)
+        robot = load_robot(v['robot'])
+        legs = tuple(v['legs'])
         if len(legs) != 2 or any(leg not in LEGS for leg in legs):
             raise OdometryError(f'legs must be two of {LEGS}, got {list(legs)}')
-        segmentation = p('segmentation', 'step_phase').value
-        if segmentation not in _SEGMENTATION:
-            raise OdometryError(f'segmentation must be one of {tuple(_SEGMENTATION)}, '
-                                f'got {segmentation!r}')
-        radius = float(p('radius', 0.0).value)
-        d = OdometryConfig()     # the core's defaults are the parameters' defaults
+        radius = float(v['radius'])
         self._config = OdometryConfig(
-            segmentation=_SEGMENTATION[segmentation],
-            reference_foot=p('reference_foot', d.reference_foot).value,
-            debounce_frames=int(p('debounce_frames', d.debounce_frames).value),
-            max_contact_switches=int(p('max_contact_switches', d.max_contact_switches).value),
-            min_contact_fraction=float(p('min_contact_fraction', d.min_contact_fraction).value),
-            min_stance_frames=int(p('min_stance_frames', d.min_stance_frames).value),
-            stance_trim_frames=int(p('stance_trim_frames', d.stance_trim_frames).value),
-            stance_velocity=p('stance_velocity', d.stance_velocity).value,
-            max_gap_frames=float(p('max_gap_frames', d.max_gap_frames).value),
+            segmentation=_SEGMENTATION[v['segmentation']],
+            reference_foot=v['reference_foot'],
+            debounce_frames=int(v['debounce_frames']),
+            max_contact_switches=int(v['max_contact_switches']),
+            min_contact_fraction=float(v['min_contact_fraction']),
+            min_stance_frames=int(v['min_stance_frames']),
+            stance_trim_frames=int(v['stance_trim_frames']),
+            stance_velocity=v['stance_velocity'],
+            max_gap_frames=float(v['max_gap_frames']),
             radius=radius if radius > 0 else None,
-            odom_source=p('odom_source', d.odom_source).value,
-            invalid_policy=p('invalid_policy', d.invalid_policy).value,
-            scale=tuple(float(v) for v in p('scale', list(d.scale)).value),
-            cross=tuple(float(v) for v in p('cross', list(d.cross)).value),
-            rigid_trim=float(p('rigid_trim', d.rigid_trim).value),
-            heading_source=p('heading_source', d.heading_source).value)
-        calibration = p('calibration_file', '').value
+            odom_source=v['odom_source'],
+            invalid_policy=v['invalid_policy'],
+            scale=tuple(float(s) for s in v['scale']),
+            cross=tuple(float(c) for c in v['cross']),
+            rigid_trim=float(v['rigid_trim']),
+            heading_source=v['heading_source'])
+        calibration = v['calibration_file']
         if calibration:
             cal = load_calibration(calibration)
             self._config = cal.apply(self._config)
             self.get_logger().info(
                 f'calibration {calibration}: {cal.gait} on {cal.robot or "?"}, gains '
-                f'{", ".join(f"{v:.3f}" for v in cal.scale)}, cross '
-                f'{", ".join(f"{v:.3f}" for v in cal.cross)}, {len(cal.slip_table)} slip-table '
+                f'{", ".join(f"{s:.3f}" for s in cal.scale)}, cross '
+                f'{", ".join(f"{c:.3f}" for c in cal.cross)}, {len(cal.slip_table)} slip-table '
                 f'entries, odom from {cal.odom_source}, heading {cal.heading_source}')
-        self._odom_rate = float(p('odom_rate', 0.0).value)
-        if self._odom_rate < 0:
-            raise OdometryError(f'odom_rate must be >= 0 Hz, got {self._odom_rate}')
-        self._frame_id = p('frame_id', 'odom').value
-        self._child_frame_id = p('child_frame_id', 'base_link').value
-        depth = int(p('queue_depth', 1000).value)
+        self._odom_rate = float(v['odom_rate'])
+        self._frame_id = v['frame_id']
+        self._child_frame_id = v['child_frame_id']
         self._legs = legs
         kin = LegKinematics(robot)
         self._feet = HindFeet(kin.forward, legs)
-        self._forearms = Forearms(kin) if p('forearm', True).value else None
+        self._forearms = Forearms(kin) if v['forearm'] else None
         if self._forearms is not None and legs != ('lh', 'rh'):
             raise OdometryError(f'forearm odometry is gated by the hind switches: legs must be '
                                 f'[lh, rh] (got {list(legs)}), or set forearm false')
+        if self._forearms is None and self._config.odom_source in FOREARM_SOURCES:
+            raise OdometryError(f'odom_source {self._config.odom_source} needs forearm true; '
+                                f'with forearm false use odom_source exact')
         names = self._feet.joint_names
         self._names = names + (self._forearms.joint_names if self._forearms else ())
         self._estimator = OdometryEstimator(self._config, self._forearms)
-        log = p('step_log', '').value
+        log = v['step_log']
         self._step_log = None
         if log:                 # opened once every other parameter has been checked
             try:
@@ -183,7 +196,7 @@ class OdometryEstimatorNode(Node):
         self._late = 0
         self._warned: dict[str, float] = {}
         self.skipped_frames = 0
-        qos = reliable_qos(depth)
+        qos = reliable_qos(int(v['queue_depth']))
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', 10)
         self._delivered = {'joint_states': False, 'foot_contacts': False}
@@ -193,11 +206,11 @@ class OdometryEstimatorNode(Node):
                          FOOT_CONTACTS_FIELDS)
         subscribe_when_connected(
             self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
-            readers=declare_readers(self), give_up_after=declare_gate_timeout(self),
+            readers=readers(v), give_up_after=float(v['gate_timeout']),
             delivered={f'a {topic} message': partial(self._delivered.get, topic)
                        for topic in self._delivered}, fields=STEP_PHASE_FIELDS)
         self.get_logger().info(
-            f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {segmentation}, '
+            f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {v["segmentation"]}, '
             f'odom from {self._config.odom_source}, forearms {"on" if self._forearms else "off"}')
 
     # -- callbacks -----------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The sensor bridge: the robot (simulated, or a real one behind a proxy) on ROS topics."""
+"""The sensor bridge: the robot on ROS topics, through a backend (the simulated Aibo)."""
 from __future__ import annotations
 
 import sys
@@ -6,61 +6,64 @@ import time
 from collections import deque
 
 import numpy as np
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
-from nav_msgs.msg import Odometry
 
 from aibo_gait_ros.conversions import (JOINT_STATE_FIELDS, FrameMessages, float_to_stamp,
                                        time_to_ns)
-from aibo_gait_ros.core.backend import create_backend
-from aibo_gait_ros.core.bridge import (START_TIME, EdgeDetector, LockStep, SimBridgeOptions,
-                                       sim_backend_kwargs)
-from aibo_gait_ros.core.errors import BackendError
-from aibo_gait_ros.core.joints import JointCommandError, validate_command
-from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, load_robot
+from aibo_gait_ros.core.bridge.backends import BACKENDS, backend_spec
+from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, EdgeDetector,
+                                              LockStep)
+from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.joints import JointCommandError, validate_command
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts
-from aibo_gait_ros.nodes._common import reliable_qos, run_node, subscribe_fields
+from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
+from aibo_gait_ros.nodes.parameters import Param, declare, documented, from_fields
 
-CLOCK_MODES = ('accelerated', 'realtime')
+PARAMETERS = (
+    EXECUTOR,
+    Param('backend', 'sim', 'the robot backend (core.bridge.backends); sim is the MuJoCo Aibo',
+          choices=tuple(BACKENDS)),
+    Param('robot', 'ers7', 'the robot model (config/robots/<robot>.yaml)', choices=ROBOT_NAMES),
+    Param('clock_mode', 'accelerated',
+          'accelerated: publish clock and advance in lock-step with the walking engine (one '
+          'frame per answered command); realtime: frames at 125 Hz of the wall clock, as with a '
+          'real robot', choices=CLOCK_MODES),
+    Param('lockstep_timeout', 0.25,
+          's on the steady clock to wait for the command answering a frame before advancing '
+          'with the last valid command held', 0.001, 3600.0),
+    Param('seed', 0, "seeds the backend's sensor noise", 0, 2**62),
+    Param('pause_wait', 1.0,
+          'accelerated mode: after a back-switch edge, s on the steady clock to hold sim time '
+          "until fitness_assessor/pause has answered (so the pause takes effect at the edge's "
+          'sim time); 0: no hold', 0.0, 60.0),
+    Param('publish_ground_truth', True, 'publish ground_truth/odom (evaluation only)'),
+    Param('clock_period', 0.0,
+          'accelerated mode: s of sim time between clock messages; 0: every frame (each message '
+          'wakes every node with use_sim_time)', 0.0, 3600.0),
+    Param('back_switch_period', 0.0,
+          's of sim time between back_switch messages while the switch does not change; every '
+          'change is published at once; 0: every frame', 0.0, 3600.0),
+    Param('reset_on_first_command', True,
+          'restart the robot standing in the first commanded pose, so the gait starts from its '
+          'own posture'),
+)
 
 
+@documented((*PARAMETERS, *from_fields(backend_spec('sim').options)))
 class SensorBridge(Node):
     """Publishes the robot's sensor frames every 8 ms and forwards joint commands to it.
 
     Parameters:
-        executor (str, 'single_threaded'): ``events`` spins the node on rclpy's
-            EventsExecutor (nodes/_common.py; the learn graph's choice).
-        backend (str, 'sim'): the robot backend (``core.backend.BACKENDS``): ``sim`` is the
-            MuJoCo Aibo.
-        robot (str, 'ers7'): ``ers7`` or ``ers210`` (config/robots/).
-        clock_mode (str, 'accelerated'): ``accelerated`` — publishes ``clock`` and advances in
-            lock-step with the walking engine (one frame per answered command); ``realtime`` —
-            frames at 125 Hz wall clock, as with a real robot.
-        lockstep_timeout (float, 0.25): s on the steady clock to wait for the command answering
-            a frame before advancing with the last valid command held.
-        seed (int, 0): seeds the simulator's sensor noise.
-        noise (bool, true), field_protocol (bool, true): sim options (encoder/accelerometer
-            noise; the 4.2 m x 2.7 m field's pick-up-and-turn at its ends).
-        fall_at (float, -1.0), overload (bool, false), overload_time (float, -1.0),
-        power_off_time (float, -1.0): sim fault injection (off by default; < 0: off/yaml).
-        start_pose (float[3], [0, 0, 0]): sim only: x, y (m, field frame, origin at the
-            centre, x along its length) and yaw (rad) where the robot starts.
-        pause_wait (float, 1.0): accelerated mode: after a back-switch edge, s on the steady
-            clock to hold sim time until fitness_assessor/pause has answered (so the pause
-            takes effect at the edge's sim time); 0 disables.
-        publish_ground_truth (bool, true): publish ``ground_truth/odom`` (evaluation only).
-        clock_period (float, 0.0): accelerated mode: s of sim time between ``clock``
-            messages; 0: every frame. Each message wakes every node with ``use_sim_time``,
-            so a graph whose sim-time timers are coarse (the learn graph) publishes less often.
-        back_switch_period (float, 0.0): s of sim time between ``back_switch`` messages
-            while the switch does not change; every change is published at once. 0: every
-            frame.
-        reset_on_first_command (bool, true): restart the robot standing in the first commanded
-            pose, so the gait starts from its own posture.
+        {PARAMETERS}
+
+        The backend's own options follow these parameters (``core.bridge.backends``); those
+        of the default backend, ``sim``, are listed here.
 
     Publishes:
         joint_states (sensor_msgs/JointState): measured angles, rad, every frame.
@@ -86,42 +89,25 @@ class SensorBridge(Node):
 
     def __init__(self, **kw) -> None:
         super().__init__('sensor_bridge', **kw)
-        p = self.declare_parameter
-        backend = p('backend', 'sim').value
-        self.robot = load_robot(p('robot', 'ers7').value)
-        self.mode = p('clock_mode', 'accelerated').value
-        if self.mode not in CLOCK_MODES:
-            raise BackendError(f'clock_mode must be one of {CLOCK_MODES}, got {self.mode!r}')
-        timeout = float(p('lockstep_timeout', 0.25).value)
-        seed = int(p('seed', 0).value)
-        sim_opts = SimBridgeOptions(
-            noise=bool(p('noise', True).value), field_protocol=bool(p('field_protocol', True).value),
-            fall_at=float(p('fall_at', -1.0).value), overload=bool(p('overload', False).value),
-            overload_time=float(p('overload_time', -1.0).value),
-            power_off_time=float(p('power_off_time', -1.0).value))
-        self.publish_truth = bool(p('publish_ground_truth', True).value)
-        self.pause_wait = float(p('pause_wait', 1.0).value)
-        self.clock_period = float(p('clock_period', 0.0).value)
-        self.switch_period = float(p('back_switch_period', 0.0).value)
-        if self.clock_period < 0 or self.switch_period < 0:
-            raise BackendError('clock_period and back_switch_period must be >= 0 s, got '
-                               f'{self.clock_period} and {self.switch_period}')
+        v = declare(self, PARAMETERS)
+        self.robot = load_robot(v['robot'])
+        self.mode = v['clock_mode']
+        timeout = float(v['lockstep_timeout'])
+        seed = int(v['seed'])
+        spec = backend_spec(v['backend'])
+        options = spec.parse_options(declare(self, from_fields(spec.options)))
+        self.publish_truth = bool(v['publish_ground_truth'])
+        self.pause_wait = float(v['pause_wait'])
+        self.clock_period = float(v['clock_period'])
+        self.switch_period = float(v['back_switch_period'])
         self.next_clock = -float('inf')           # sim time of the next clock message
         self.next_switch = -float('inf')          # ... and of the next unchanged back_switch
         self.last_switch: bool | None = None
         self.block_since: float | None = None     # steady time a pause call began to hold sim
         self.deferred = False                     # the answering command came while held
-        self.reset_on_first = bool(p('reset_on_first_command', True).value)
-        kwargs = sim_backend_kwargs(sim_opts, seed=seed) if backend == 'sim' else {'seed': seed}
-        self.backend = create_backend(backend, self.robot, **kwargs)
-        start = [float(v) for v in p('start_pose', [0.0, 0.0, 0.0]).value]
-        if len(start) != 3:
-            raise BackendError(f'start_pose must be [x, y, yaw], got {start}')
-        # The restart on the first command reseeds the noise, so the stream does not depend
-        # on how many frames passed before the engine was up.
-        self.reset_kwargs = ({'x': start[0], 'y': start[1], 'yaw': start[2], 'seed': seed}
-                             if backend == 'sim' else {})
-        self.frame = self.backend.reset(**self.reset_kwargs)
+        self.reset_on_first = bool(v['reset_on_first_command'])
+        self.backend = spec.create(self.robot, options, seed)
+        self.frame = self.backend.reset()
 
         # 2 s of frames, as deep as the odometry's and assessor's reliable subscriptions: a
         # KEEP_LAST writer drops its oldest sample when its history is full, acknowledged or
@@ -163,7 +149,7 @@ class SensorBridge(Node):
         else:
             self.create_timer(FRAME_DT, self._realtime_tick, clock=self.steady)
         self.get_logger().info(
-            f'{backend} {self.robot.name} ready, {self.mode} clock'
+            f'{spec.name} {self.robot.name} ready, {self.mode} clock'
             + (f', lock-step timeout {timeout} s' if self.mode == 'accelerated' else ''))
 
     # -- frames ----------------------------------------------------------------------------
@@ -230,7 +216,7 @@ class SensorBridge(Node):
                 # restarted robot's stamps are START_TIME + its own time in every run (the
                 # same floating-point stamps: bit-identical replays).
                 self.offset = max(START_TIME, self.last_sim_t + FRAME_DT)
-                self.frame = self.backend.reset(q, **self.reset_kwargs)
+                self.frame = self.backend.reset(q)
                 self.started = True
                 self.held = q
                 self.get_logger().info('first command: robot restarted in its pose')

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.engine import (
-    GaitGeometry, WalkingEngine, kinematic_top_speed, locus_profile)
-from aibo_gait_ros.core.kinematics import LegKinematics
+from aibo_gait_ros.core.engine.walking import (GaitGeometry, WalkingEngine, kinematic_top_speed,
+                                               locus_profile)
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import FRAME_DT, LEGS, is_front, load_robot
+from aibo_gait_ros.core.robot.config import FRAME_DT, LEGS, is_front, load_robot
 from aibo_gait_ros.core.schema import GaitSet, load_gait
 
 

@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.errors import OptimizerError
-from aibo_gait_ros.core.evolution import (
-    EXTRAPOLATE, INTERPOLATE, PaperEvolution, PaperSettings, breed, extrapolate, interpolate,
-    interpolation_weight, mutate, select_parents,
-)
+from aibo_gait_ros.core.evolution.paper import (EXTRAPOLATE, INTERPOLATE, PaperEvolution,
+                                                PaperSettings, breed, extrapolate, interpolate,
+                                                interpolation_weight, mutate, select_parents)
 
 N = 20000   # draws per statistical test
 
@@ -364,7 +363,7 @@ def test_restart_mutates_best_so_far_and_leaves_the_hull():
 
 def test_restart_survives_a_checkpoint():
     """An optimizer restored from state_dict() mid-run restarts at the same generation with the same genes."""
-    from aibo_gait_ros.core.optimizers import optimizer_from_state
+    from aibo_gait_ros.core.evolution.registry import optimizer_from_state
     a = _optimizer(seed=11, restart_every=2)
     rng = np.random.default_rng(12)
     fits = [rng.uniform(0.5, 1.0, 15) for _ in range(4)]

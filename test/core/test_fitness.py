@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.errors import FitnessError
-from aibo_gait_ros.core.fitness import (
-    FALLEN, NO_VALID_STEPS, OK, SENSOR_TIMEOUT, FitnessAssessor, FitnessConfig, fitness,
-    motion_error, vibration)
-from aibo_gait_ros.core.odometry import PhaseSample, StepResult
+from aibo_gait_ros.core.fitness.assessor import (FALLEN, NO_VALID_STEPS, OK, SENSOR_TIMEOUT,
+                                                 FitnessAssessor)
+from aibo_gait_ros.core.fitness.config import FitnessConfig
+from aibo_gait_ros.core.fitness.formulas import fitness, motion_error, vibration
+from aibo_gait_ros.core.odometry.steps import PhaseSample, StepResult
 
 DT = 0.008
 N = 60            # frames per step: 0.48 s
@@ -380,22 +381,22 @@ def test_steps_without_contact_count_as_no_motion_and_gaps_are_skipped():
 
 
 def test_odometry_parameter_selects_the_exact_variant():
-    """odometry='exact' computes the error from measured_exact (0.5 → error 0.1)."""
-    res = Robot(FitnessAssessor(FitnessConfig(odometry='exact'))).run_until(
+    """fitness_odometry='exact' computes the error from measured_exact (0.5 → error 0.1)."""
+    res = Robot(FitnessAssessor(FitnessConfig(fitness_odometry='exact'))).run_until(
         16.5, step_kw=lambda k: {'exact_x': 0.5})
     assert res[0].error == pytest.approx(0.1)
 
 
 def test_odometry_parameter_selects_swing_forearm():
-    """odometry='swing_forearm': x and y are the mean of the swing odometry's and the
+    """fitness_odometry='swing_forearm': x and y are the mean of the swing odometry's and the
     forearms' (0.3 and (0.4, 0.02) → (0.35, 0.01)), θ the swing odometry's (0): per step
     |0.35 − 0.6| + |0.01| = 0.26. A step whose forearm reading is NaN is skipped, as a NaN
     exact variant is: 4 of the window's steps 5–9 count."""
-    res = Robot(FitnessAssessor(FitnessConfig(odometry='swing_forearm'))).run_until(
+    res = Robot(FitnessAssessor(FitnessConfig(fitness_odometry='swing_forearm'))).run_until(
         16.5, step_kw=lambda k: {'forearm': (0.4, 0.02, math.nan)})
     assert res[0].error == pytest.approx(0.26)
     np.testing.assert_allclose(res[0].measured_mean, (0.35, 0.01, 0.0))
-    res = Robot(FitnessAssessor(FitnessConfig(odometry='swing_forearm'))).run_until(
+    res = Robot(FitnessAssessor(FitnessConfig(fitness_odometry='swing_forearm'))).run_until(
         16.5, step_kw=lambda k: {'forearm': (0.4, 0.02, math.nan) if k != 6 else
                                  (math.nan, math.nan, math.nan)})
     assert res[0].steps_assessed == 4 and res[0].error == pytest.approx(0.26)
@@ -404,7 +405,7 @@ def test_odometry_parameter_selects_swing_forearm():
 def test_config_rejects_unknown_odometry():
     """A misspelt odometry choice is an error."""
     with pytest.raises(FitnessError):
-        FitnessConfig(odometry='swing_compensated')
+        FitnessConfig(fitness_odometry='swing_compensated')
 
 
 def test_a_stream_that_never_arrived_does_not_time_out():

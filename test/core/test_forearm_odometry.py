@@ -1,4 +1,4 @@
-"""The front legs' cowling contact as a speed measurement (core.forearm_odometry)."""
+"""The front legs' cowling contact as a speed measurement (core.odometry.forearm)."""
 from __future__ import annotations
 
 import math
@@ -6,15 +6,20 @@ import math
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
-from aibo_gait_ros.core.forearm_odometry import DIAGONAL, FRONT_LEGS, Forearms, forearm_speed
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.odometry import (JointFrame, OdometryConfig, OdometryEstimator,
-                                         step_speeds)
+from aibo_gait_ros.core.requests import as_fast_as_possible
+from aibo_gait_ros.core.trial.walk import run_trial, truth_speed
+from aibo_gait_ros.core.odometry.forearm import DIAGONAL, FRONT_LEGS, Forearms, forearm_speed
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
+from aibo_gait_ros.core.odometry.config import OdometryConfig
+from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
+from aibo_gait_ros.core.odometry.steps import JointFrame, step_speeds
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, load_robot
+from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, load_robot
 from aibo_gait_ros.core.schema import load_gait
 from odostreams import phases, trot
+
+#: the hind feet alone (these synthetic walks have no front legs): the exact variant moves odom
+HIND_FEET = OdometryConfig(odom_source='exact')
 
 
 @pytest.fixture(scope='module')
@@ -126,7 +131,7 @@ def test_the_estimator_puts_the_forearms_into_every_step(kin):
     the mean of it and the swing odometry in x and y, with the swing odometry's θ."""
     stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
     samples = phases(stamps, 60, (0.25, 0.0, 0.0))
-    steps = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+    steps = _feed(OdometryEstimator(OdometryConfig(odom_source='exact', ), Forearms(kin)), stamps, pl, pr, cl, cr,
                   front, samples)
     assert len(steps) == 4
     for st in steps:
@@ -146,7 +151,7 @@ def test_the_rigid_fit_over_hind_paws_and_forearms_reads_the_trot(kin):
     choice is it. Each forearm contact lies ahead of the hips (x > 0.05 m) on its own side."""
     stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
     samples = phases(stamps, 60, (0.25, 0.0, 0.0))
-    steps = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+    steps = _feed(OdometryEstimator(OdometryConfig(odom_source='exact', ), Forearms(kin)), stamps, pl, pr, cl, cr,
                   front, samples)
     for st in steps:
         assert st.measured_rigid[0] == pytest.approx(0.25, rel=0.02), st.measured_rigid
@@ -164,16 +169,16 @@ def test_a_frame_without_front_angles_leaves_only_its_step_without_forearms(kin)
     a Forearms adapter every step's is NaN."""
     stamps, pl, pr, cl, cr, front = _pinned_trot(kin, 0.25)
     samples = phases(stamps, 60, (0.25, 0.0, 0.0))
-    full = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+    full = _feed(OdometryEstimator(OdometryConfig(odom_source='exact', ), Forearms(kin)), stamps, pl, pr, cl, cr,
                  front, samples)
-    holed = _feed(OdometryEstimator(OdometryConfig(), Forearms(kin)), stamps, pl, pr, cl, cr,
+    holed = _feed(OdometryEstimator(OdometryConfig(odom_source='exact', ), Forearms(kin)), stamps, pl, pr, cl, cr,
                   front, samples, without_front={90})
     assert [bool(np.isnan(s.measured_forearm[0])) for s in holed] == [False, True, False, False]
     assert [bool(np.isnan(s.measured_rigid[0])) for s in holed] == [False, True, False, False]
     for a, b in zip(full, holed):
         np.testing.assert_array_equal(a.measured_swing, b.measured_swing)
         np.testing.assert_array_equal(a.measured_exact, b.measured_exact)
-    plain = _feed(OdometryEstimator(), stamps, pl, pr, cl, cr, front, samples)
+    plain = _feed(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, front, samples)
     assert all(np.isnan(s.measured_forearm).all() for s in plain)
     assert all(np.isnan(s.measured_rigid).all() for s in plain)
 
@@ -218,8 +223,8 @@ def test_on_the_simulator_the_rigid_fit_holds_the_heading_and_calibrates_below_e
     the crab of 7 % of the forward speed that no contact senses is the y-from-x term. With
     the slip table too it is within the issue's 5 %."""
     from aibo_gait_ros.bench.odometry import run_one
-    from aibo_gait_ros.core.odometry_calibration import (calibration_walks, fit_calibration,
-                                                         merge_samples, step_samples)
+    from aibo_gait_ros.core.odometry.calibration import fit_calibration, merge_samples
+    from aibo_gait_ros.core.trial.calibration import calibration_walks, step_samples
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
     walks = calibration_walks('ers7', gait, seeds=(101,))
     samples = merge_samples(step_samples(t, odom_source='rigid') for t in walks)

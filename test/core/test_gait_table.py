@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from aibo_gait_ros.core.gait_table import load_gait_table
+from aibo_gait_ros.core.engine.gait_table import load_gait_table
 from aibo_gait_ros.core.schema import load_schema
 
 

@@ -1,4 +1,4 @@
-"""Tests of aibo_gait_ros.core.kinematics: forward/inverse kinematics and the front cowling."""
+"""Tests of aibo_gait_ros.core.robot.kinematics: forward/inverse kinematics and the front cowling."""
 from __future__ import annotations
 
 import math
@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.robot import LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
+from aibo_gait_ros.core.robot.config import LEGS, ROBOT_NAMES, load_robot
 
 # Tekkotsu project/ms/config/ERS-7.kin leg chains: (theta deg, d mm, alpha deg, r mm) per link;
 # each joint's angle rotates about the z axis of the frame its link entry defines.

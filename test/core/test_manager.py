@@ -1,4 +1,4 @@
-"""Tests of the evolution manager's bookkeeping (core.manager): dispatch, reports, re-queue,
+"""Tests of the evolution manager's bookkeeping (core.evolution.manager): dispatch, reports, re-queue,
 attempt cap, budget, files, checkpoint and resume, seeding."""
 from __future__ import annotations
 
@@ -8,11 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.manager import (
-    FLOOR_FITNESS, EvolutionManager, ManagerError, ManagerSettings, Report, RunFiles,
-    build_optimizer, make_gait_id, parse_gait_id, seed_genes,
-)
-from aibo_gait_ros.core.optimizers import optimizer_from_state
+from aibo_gait_ros.core.errors import ManagerError
+from aibo_gait_ros.core.evolution.manager import (FLOOR_FITNESS, EvolutionManager,
+                                                  ManagerSettings, Report, make_gait_id,
+                                                  parse_gait_id)
+from aibo_gait_ros.core.evolution.registry import build_optimizer
+from aibo_gait_ros.core.evolution.run_files import RunFiles, seed_genes
+from aibo_gait_ros.core.evolution.registry import optimizer_from_state
 from aibo_gait_ros.core.schema import load_gait, load_schema
 
 SCHEMA = load_schema()

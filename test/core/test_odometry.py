@@ -7,12 +7,19 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.odometry import (
-    CONTACT_CHATTER, FRAME_GAP, LOW_CONTACT, NO_CONTACT, HindFeet, JointFrame,
-    OdometryConfig, OdometryEstimator, debounce_contacts, exact_speeds,
-    contact_velocity, ground_offset, measured_speeds, rigid_motion, stance_runs, stance_stats,
-    swing_compensated_offset, trimmed_mean)
+from aibo_gait_ros.core.odometry.config import OdometryConfig
+from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
+from aibo_gait_ros.core.odometry.feet import HindFeet
+from aibo_gait_ros.core.odometry.formulas import (debounce_contacts, exact_speeds,
+                                                  contact_velocity, ground_offset, measured_speeds,
+                                                  rigid_motion, stance_runs, stance_stats,
+                                                  swing_compensated_offset, trimmed_mean)
+from aibo_gait_ros.core.odometry.steps import (CONTACT_CHATTER, FRAME_GAP, LOW_CONTACT, NO_CONTACT,
+                                               JointFrame)
 from odostreams import phases, run, trot
+
+#: the hind feet alone (these synthetic walks have no front legs): the exact variant moves odom
+HIND_FEET = OdometryConfig(odom_source='exact')
 
 DT = 0.008
 
@@ -224,7 +231,7 @@ def test_estimator_pure_forward_matches_the_hand_numbers():
     """30 of 60 frames on the ground (29 pairs): paper x = 2·29/60·0.3 = 0.29, exact 0.3."""
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     assert [u.step.step_index for u in ups] == [0, 1, 2]   # the last needs 2 frames look-ahead
     for u in ups[1:]:   # step 0: the right foot's first swing is synthetic
         s = u.step
@@ -244,7 +251,7 @@ def test_estimator_averages_requested_and_executed_over_the_step():
     ramp = np.zeros((len(stamps), 3))
     ramp[:, 0] = 0.1 + 0.01 * (np.arange(len(stamps)) % 60)
     samples = phases(stamps, 60, ramp, executed=ramp * 0.5)
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, samples)
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, samples)
     s = ups[0].step
     assert s.requested[0] == pytest.approx(0.1 + 0.01 * 59 / 2)
     assert s.executed[0] == pytest.approx(0.5 * (0.1 + 0.01 * 59 / 2))
@@ -276,7 +283,7 @@ def test_estimator_result_does_not_depend_on_arrival_order_across_topics():
     twist = (0.25, 0.05, 0.4)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=5)
     events = _events(stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
-    ref = _deliver(OdometryEstimator(), events)
+    ref = _deliver(OdometryEstimator(HIND_FEET), events)
     rng = np.random.default_rng(7)
     lag = {k: np.maximum.accumulate(rng.uniform(0.0, 0.3, len(stamps)))
            for k in ('pos', 'con', 'phase')}
@@ -286,7 +293,7 @@ def test_estimator_result_does_not_depend_on_arrival_order_across_topics():
         arrival.append((t + lag[kind][counters[kind]], kind, t, payload))
         counters[kind] += 1
     arrival.sort(key=lambda e: e[0])
-    got = _deliver(OdometryEstimator(), [(k, t, p) for _, k, t, p in arrival])
+    got = _deliver(OdometryEstimator(HIND_FEET), [(k, t, p) for _, k, t, p in arrival])
     assert len(got) == len(ref) == 4
     for a, b in zip(got, ref):
         assert a.step.step_index == b.step.step_index and a.step.valid == b.step.valid
@@ -302,7 +309,7 @@ def test_dropped_frame_marks_only_its_step_invalid():
     keep = np.ones(len(stamps), dtype=bool)
     keep[2 * 60 + 17] = False
     samples = phases(stamps, 60, twist)
-    est = OdometryEstimator()
+    est = OdometryEstimator(HIND_FEET)
     ups = []
     for i in range(len(stamps)):
         if keep[i]:
@@ -323,7 +330,7 @@ def _feed_with_late_frame(j: int, delay: int, n_steps: int):
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=n_steps)
     samples = phases(stamps, 60, twist)
-    est = OdometryEstimator()
+    est = OdometryEstimator(HIND_FEET)
     ups = []
     for i in range(len(stamps)):
         if i != j:
@@ -365,8 +372,8 @@ def test_debounce_removes_single_frame_chatter():
     """Single-frame paw-switch dropouts: with the default 2-frame debounce the step equals the clean one."""
     twist = (0.3, 0.0, 0.5)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=3)
-    clean = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
-    noisy = run(OdometryEstimator(), stamps, pl, pr, _chatter(cl), cr, phases(stamps, 60, twist))
+    clean = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    noisy = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, _chatter(cl), cr, phases(stamps, 60, twist))
     assert [u.step.valid for u in noisy] == [True, True]
     np.testing.assert_array_equal(noisy[1].step.measured_swing, clean[1].step.measured_swing)
 
@@ -375,7 +382,7 @@ def test_chatter_beyond_the_debounce_marks_the_step_invalid():
     """The same dropouts with debounce off: > 4 switches per step (limit set to 4) → contact_chatter."""
     twist = (0.3, 0.0, 0.5)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=3)
-    est = OdometryEstimator(OdometryConfig(debounce_frames=0, max_contact_switches=4))
+    est = OdometryEstimator(OdometryConfig(odom_source='exact', debounce_frames=0, max_contact_switches=4))
     ups = run(est, stamps, pl, pr, _chatter(cl), cr, phases(stamps, 60, twist))
     assert ups[1].step.reason_code == CONTACT_CHATTER and not ups[1].step.valid
     assert np.all(np.isnan(ups[1].step.measured_swing))
@@ -385,7 +392,7 @@ def test_step_without_any_ground_contact_is_invalid_with_the_papers_zero():
     """No hind paw touching: no_contact, the paper's numbers are 0 (eq. 1), the exact one NaN."""
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=2, contact=0.0)
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     s = ups[0].step
     assert not s.valid and s.reason_code == NO_CONTACT
     np.testing.assert_array_equal(s.measured, [0.0, 0.0, 0.0])
@@ -397,7 +404,7 @@ def test_one_foot_without_contact_is_low_contact():
     """Only the left hind paw touches: low_contact (right 0 %), exact variant NaN."""
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=2, right_contact=0.0)
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     s = ups[0].step
     assert s.reason_code == LOW_CONTACT and 'right' in s.reason
     assert np.all(np.isnan(s.measured_exact))
@@ -409,7 +416,7 @@ def test_contact_mode_segments_by_touchdowns():
     """Without step_phase, steps run from left touchdown to left touchdown (60 frames here)."""
     twist = (0.2, -0.05, 0.3)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=5)
-    est = OdometryEstimator(OdometryConfig(segmentation='contact'))
+    est = OdometryEstimator(OdometryConfig(odom_source='exact', segmentation='contact'))
     ups = run(est, stamps, pl, pr, cl, cr)
     # touchdowns at frames 60, 120, ...: frame 0 starts the record, not a touchdown
     assert [round(u.step.start / DT) for u in ups] == [60, 120, 180]
@@ -424,7 +431,7 @@ def test_contact_mode_without_touchdowns_reports_no_contact_steps():
     """Contact mode, paws never closing: after max_step_duration an invalid no_contact step."""
     twist = (0.2, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=6, contact=0.0)
-    est = OdometryEstimator(OdometryConfig(segmentation='contact', max_step_duration=1.0))
+    est = OdometryEstimator(OdometryConfig(odom_source='exact', segmentation='contact', max_step_duration=1.0))
     ups = run(est, stamps, pl, pr, cl, cr)
     assert len(ups) == 2
     assert all(u.step.reason_code == NO_CONTACT for u in ups)
@@ -436,7 +443,7 @@ def test_integration_follows_the_arc_and_covariance_grows_with_distance():
     """Pose after 3 steps of (0.3, 0, 0.5) equals the closed-form arc; Σ grows step by step."""
     twist = (0.3, 0.0, 0.5)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     t = 3 * 0.48
     # constant twist from 0: x = v/ω·sin(ωt), y = v/ω·(1 − cos(ωt)), yaw = ωt
     expect = [0.3 / 0.5 * math.sin(0.5 * t), 0.3 / 0.5 * (1 - math.cos(0.5 * t)), 0.5 * t]
@@ -467,8 +474,8 @@ def test_hind_feet_adapter_reads_the_hind_legs():
 
 def test_hind_feet_adapter_with_the_real_kinematics():
     """With LegKinematics(ers7) the left hind paw is on the left and behind the centre."""
-    from aibo_gait_ros.core.kinematics import LegKinematics
-    from aibo_gait_ros.core.robot import load_robot
+    from aibo_gait_ros.core.robot.kinematics import LegKinematics
+    from aibo_gait_ros.core.robot.config import load_robot
     left, right = HindFeet(LegKinematics(load_robot('ers7')).forward).positions(np.zeros(12))
     assert left[1] > 0 > right[1] and left[0] < 0 and right[0] < 0
     assert left[0] == pytest.approx(right[0]) and left[1] == pytest.approx(-right[1])
@@ -484,13 +491,14 @@ def test_config_rejects_unknown_choices():
 
 def test_estimator_steps_drive_the_fitness_window():
     """End to end: estimator StepResults + the same step_phase feed a FitnessAssessor report."""
-    from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig
+    from aibo_gait_ros.core.fitness.assessor import FitnessAssessor
+    from aibo_gait_ros.core.fitness.config import FitnessConfig
     twist = (0.3, 0.0, 0.0)
     request = (0.6, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=14)          # 6.72 s
     samples = phases(stamps, 60, request, executed=twist)
-    est = OdometryEstimator()
-    fa = FitnessAssessor(FitnessConfig(odometry='exact'))
+    est = OdometryEstimator(HIND_FEET)
+    fa = FitnessAssessor(FitnessConfig(fitness_odometry='exact'))
     results = []
     for i, t in enumerate(stamps):
         results += fa.on_phase(samples[i])
@@ -510,7 +518,7 @@ def test_steps_without_any_frame_close_as_frame_gap():
     """step_phase alone (bridge silent): each step closes 2 s later as frame_gap, NaN speeds."""
     twist = (0.3, 0.0, 0.0)
     stamps = np.arange(0, 7 * 60 + 1) * DT                # 0 … 3.36 s
-    est = OdometryEstimator()
+    est = OdometryEstimator(HIND_FEET)
     ups = []
     for s in phases(stamps, 60, twist):
         ups += est.add_phase(s)
@@ -524,7 +532,7 @@ def test_frames_without_step_phase_keep_a_bounded_buffer():
     """Phase mode with no step_phase: frames older than 10 s are dropped, nothing is reported."""
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=25)     # 12 s
-    est = OdometryEstimator()
+    est = OdometryEstimator(HIND_FEET)
     assert run(est, stamps, pl, pr, cl, cr) == []
     assert est._stamps[-1] - est._stamps[0] <= 10.0 + 1e-9
 
@@ -545,7 +553,7 @@ def test_exact_variant_ignores_a_scraping_swing_foot():
     cl = cl.copy()
     off = np.flatnonzero(~cl)
     cl[off[10:12]] = True          # a 2-frame scrape in the left foot's swing
-    ups = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    ups = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
     assert all(u.step.valid for u in ups)
     np.testing.assert_allclose(ups[1].step.measured_exact, twist, atol=1e-6)
 

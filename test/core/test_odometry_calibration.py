@@ -8,11 +8,16 @@ import pytest
 from odostreams import phases, run, trot
 
 from aibo_gait_ros.core.errors import OdometryError
-from aibo_gait_ros.core.evaluate import turned
-from aibo_gait_ros.core.odometry import OdometryConfig, OdometryEstimator, calibrated_twist
-from aibo_gait_ros.core.odometry_calibration import (OdometryCalibration, fit_calibration,
+from aibo_gait_ros.core.odometry.pose import turned
+from aibo_gait_ros.core.odometry.config import OdometryConfig
+from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
+from aibo_gait_ros.core.odometry.pose import calibrated_twist
+from aibo_gait_ros.core.odometry.calibration import (OdometryCalibration, fit_calibration,
                                                      load_calibration, merge_samples,
                                                      save_calibration)
+
+#: the hind feet alone (these synthetic walks have no front legs): the exact variant moves odom
+HIND_FEET = OdometryConfig(odom_source='exact')
 
 
 def _samples(measured, truth, duration=None, executed=None):
@@ -114,8 +119,8 @@ def test_estimator_applies_the_gains_to_odom_only():
     """With scale (2, 1, 1) the odom pose of a straight walk doubles; step results stay raw."""
     twist = (0.3, 0.0, 0.0)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
-    plain = run(OdometryEstimator(), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
-    scaled = run(OdometryEstimator(OdometryConfig(scale=(2.0, 1.0, 1.0))), stamps, pl, pr,
+    plain = run(OdometryEstimator(HIND_FEET), stamps, pl, pr, cl, cr, phases(stamps, 60, twist))
+    scaled = run(OdometryEstimator(OdometryConfig(odom_source='exact', scale=(2.0, 1.0, 1.0))), stamps, pl, pr,
                  cl, cr, phases(stamps, 60, twist))
     assert plain[-1].odom.pose[0] > 0.3
     assert scaled[-1].odom.pose[0] == pytest.approx(2 * plain[-1].odom.pose[0], rel=1e-9)
@@ -127,7 +132,7 @@ def test_executed_heading_replaces_the_feet_turn_rate():
     synthetic robot turns at 0.5 rad/s, the executed request says 0.2) → odom turns at 0.2."""
     twist = (0.3, 0.0, 0.5)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=4)
-    cfg = OdometryConfig(heading_source='executed')
+    cfg = OdometryConfig(odom_source='exact', heading_source='executed')
     ups = run(OdometryEstimator(cfg), stamps, pl, pr, cl, cr,
               phases(stamps, 60, twist, executed=(0.3, 0.0, 0.2)))
     assert ups[-1].odom.twist[2] == pytest.approx(0.2, rel=1e-12)
@@ -142,7 +147,7 @@ def test_blend_follows_the_executed_turn_rate_plus_the_feet_disagreement():
     low-pass of OdometryConfig.heading_blend, by hand)."""
     twist = (0.3, 0.0, 0.5)
     stamps, pl, pr, cl, cr = trot(twist, n_steps=6)
-    ups = run(OdometryEstimator(OdometryConfig(heading_source='blend')), stamps, pl, pr, cl,
+    ups = run(OdometryEstimator(OdometryConfig(odom_source='exact', heading_source='blend')), stamps, pl, pr, cl,
               cr, phases(stamps, 60, twist, executed=(0.3, 0.0, 0.2)))
     valid = [u for u in ups if u.step.valid]
     assert len(valid) >= 4 and len(valid) == len(ups)
@@ -168,13 +173,13 @@ def test_turned_counts_more_than_half_a_turn():
 def test_calibration_generalises_to_a_fresh_seed_on_the_simulator():
     """Gains fitted on seed 1 walks of the ERS-7 start gait reduce the held-out sideways
     error on seed 0 (uncalibrated: the exact variant reads about 0.83 of the true sideways
-    speed, docs/NOTES-odometry-fitness.md)."""
+    speed)."""
     from aibo_gait_ros.bench.odometry import run_one
-    from aibo_gait_ros.core.odometry_calibration import calibrate
+    from aibo_gait_ros.core.trial.calibration import calibrate
     from aibo_gait_ros.core.paths import config_dir
     from aibo_gait_ros.core.schema import load_gait
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
-    cal = calibrate('ers7', gait, seeds=(1,))
+    cal = calibrate('ers7', gait, seeds=(1,), odom_source='exact')
     assert cal.steps > 50 and cal.scale[1] > 1.05       # sideways under-read, corrected up
     r = run_one('ers7', 'ers7_initial', (0.0, 0.3, 0.0), seed=0, cals={'exact_cal': cal})
     assert r['exact_cal']['distance_error_pct'] < r['exact']['distance_error_pct']
@@ -221,7 +226,7 @@ def test_slip_correction_is_the_nearest_entries_and_fades_far_from_them():
     the correction is the entry's exactly (w = 1); 0.3 m/s sideways of it (6 widths in x and y)
     it is below 1e-12 (w = e^−36); two equal entries give the same (Σw = 2, divided by 2); a
     request half a width away in x gets e^−1/8 of it; a NaN request, none."""
-    from aibo_gait_ros.core.odometry import slip_correction
+    from aibo_gait_ros.core.odometry.pose import slip_correction
     width = (0.05, 0.05, 0.3)
     entry = (0.3, 0.0, 0.0, -0.01, 0.01, 0.0)
     np.testing.assert_allclose(slip_correction([entry], width, (0.3, 0, 0)), entry[3:])
@@ -286,17 +291,17 @@ def test_the_slip_table_survives_the_file_and_a_bad_one_is_refused(tmp_path):
 @pytest.mark.parametrize('twist', [(0.3, 0.0, 0.0), (0.0, -0.15, 0.0), (0.3, 0.1, 0.5),
                                    (0.2, -0.05, -2.0), (0.0, 0.0, 2.0), (0.25, 0.02, 1e-12)])
 def test_constant_twist_inverts_the_integration(twist):
-    """The twist that ends at the pose core.odometry._advance reaches in 7 s is that twist,
+    """The twist that ends at the pose core.odometry.pose.advance reaches in 7 s is that twist,
     for straight walks, curves of 3.5 rad and 14 rad turns alike."""
-    from aibo_gait_ros.core.odometry import _advance
-    from aibo_gait_ros.core.odometry_calibration import constant_twist
-    pose, _ = _advance(np.zeros(3), np.array(twist), 7.0)
+    from aibo_gait_ros.core.odometry.pose import advance
+    from aibo_gait_ros.core.odometry.walks import constant_twist
+    pose, _ = advance(np.zeros(3), np.array(twist), 7.0)
     got = constant_twist((pose[0], pose[1], twist[2] * 7.0), 7.0)
     np.testing.assert_allclose(got, twist, atol=1e-9)
 
 
 def test_constant_twist_refuses_whole_circles_and_bad_numbers():
-    from aibo_gait_ros.core.odometry_calibration import constant_twist
+    from aibo_gait_ros.core.odometry.walks import constant_twist
     with pytest.raises(OdometryError, match='whole circles'):
         constant_twist((0.01, 0.0, 4 * math.pi), 8.0)
     with pytest.raises(OdometryError, match='finite end pose'):
@@ -310,8 +315,8 @@ def test_step_log_round_trip_keeps_nan_and_skips_a_cut_line(tmp_path):
     a last line cut by a crash and a garbage line are named and skipped, the rest kept."""
     import json
 
-    from aibo_gait_ros.core.odometry import StepResult
-    from aibo_gait_ros.core.odometry_calibration import read_step_log, step_record
+    from aibo_gait_ros.core.odometry.steps import StepResult
+    from aibo_gait_ros.core.odometry.step_log import read_step_log, step_record
     nan = np.full(3, math.nan)
     steps = [StepResult('g1', k, 0.5 * k, 0.5 * k + 0.5, 0.5, k != 1, '' if k != 1 else
                         'frame_gap: 2 frame(s) missing', np.array([0.2, 0.01, -0.1 * k]),
@@ -338,8 +343,9 @@ def test_step_log_round_trip_keeps_nan_and_skips_a_cut_line(tmp_path):
 def test_walks_file_reads_logs_relative_to_it_cuts_from_to_and_refuses_bad_ones(tmp_path):
     import json
 
-    from aibo_gait_ros.core.odometry import StepResult
-    from aibo_gait_ros.core.odometry_calibration import load_walks, step_record, walk_samples
+    from aibo_gait_ros.core.odometry.steps import StepResult
+    from aibo_gait_ros.core.odometry.step_log import step_record
+    from aibo_gait_ros.core.odometry.walks import load_walks, walk_samples
     z = np.zeros(3)
     (tmp_path / 'logs').mkdir()
     (tmp_path / 'logs' / 'a.jsonl').write_text(''.join(
@@ -381,9 +387,9 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     forward (seed 0) both read the distance within 5 % (measured 0.8 / 0.9 %) where the
     uncalibrated rigid fit is off by 8.9 % (bench odometry: 8.9–11.4 % over seeds)."""
     from aibo_gait_ros.bench.odometry import run_one
-    from aibo_gait_ros.core.odometry_calibration import (calibrate_from_walks, calibration_walks,
-                                                         merge_samples, step_samples,
-                                                         trial_walk)
+    from aibo_gait_ros.core.odometry.calibration import merge_samples
+    from aibo_gait_ros.core.odometry.walks import calibrate_from_walks
+    from aibo_gait_ros.core.trial.calibration import calibration_walks, step_samples, trial_walk
     from aibo_gait_ros.core.paths import config_dir
     from aibo_gait_ros.core.schema import load_gait
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')

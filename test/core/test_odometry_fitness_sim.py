@@ -7,8 +7,9 @@ import pytest
 from aibo_gait_ros.bench import fitness_validity
 from aibo_gait_ros.bench.fitness_validity import spearman
 from aibo_gait_ros.bench.odometry import run_one
-from aibo_gait_ros.core.evaluate import as_fast_as_possible, run_trial, truth_speed
-from aibo_gait_ros.core.fitness import FitnessConfig
+from aibo_gait_ros.core.requests import as_fast_as_possible
+from aibo_gait_ros.core.trial.walk import run_trial, truth_speed
+from aibo_gait_ros.core.fitness.config import FitnessConfig
 from aibo_gait_ros.core.paths import config_dir, default_gait
 from aibo_gait_ros.core.schema import load_gait
 

@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.asktell import BatchOptimizer, Candidate
+from aibo_gait_ros.core.evolution.asktell import BatchOptimizer, Candidate
 from aibo_gait_ros.core.errors import CandidateError, OptimizerError
-from aibo_gait_ros.core.optimizers import (
-    OPTIMIZERS, KohlStone, KohlStoneSettings, OnePlusOne, OnePlusOneSettings, RandomSearch,
-    RandomSearchSettings, ReEvaluating, ReEvaluationSettings, make_optimizer,
-    optimizer_from_state, run,
-)
+from aibo_gait_ros.core.evolution.kohl_stone import KohlStone, KohlStoneSettings
+from aibo_gait_ros.core.evolution.one_plus_one import OnePlusOne, OnePlusOneSettings
+from aibo_gait_ros.core.evolution.random_search import RandomSearch, RandomSearchSettings
+from aibo_gait_ros.core.evolution.reevaluation import ReEvaluating, ReEvaluationSettings
+from aibo_gait_ros.core.evolution.registry import (OPTIMIZERS, make_optimizer,
+                                                   optimizer_from_state, run)
 
 # A 26-gene problem in mixed units: gene i has scale s_i spanning 2.5 decades, bounds +-5 s_i,
 # mutation radius 0.5 s_i (a tenth of the range, like a schema); the seed is z = x/s = 1 everywhere.

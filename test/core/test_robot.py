@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.errors import RobotConfigError
-from aibo_gait_ros.core.robot import JOINT_NAMES, JOINTS, LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, JOINTS, LEGS, ROBOT_NAMES, load_robot
 
 
 def test_joint_names_leg_major() -> None:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aibo_gait_ros.core.robot import load_robot
+from aibo_gait_ros.core.robot.config import load_robot
 from aibo_gait_ros.core.sim import AiboSim, standing_pose
 from simtools import trot
 

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from aibo_gait_ros.core.robot import load_robot
+from aibo_gait_ros.core.robot.config import load_robot
 from aibo_gait_ros.core.sim import AiboSim, FieldOptions, SimOptions, standing_pose
 from simtools import trot
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from aibo_gait_ros.core.errors import BackendError
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.sim import AiboSim, SimOptions, build_mjcf, build_model
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.robot import ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.config import ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.sim import AiboSim, standing_pose
 from simtools import trot
 

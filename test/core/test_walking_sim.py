@@ -5,7 +5,7 @@ import dataclasses
 
 import pytest
 
-from aibo_gait_ros.core.evaluate import evaluate_gait
+from aibo_gait_ros.core.trial.walk import evaluate_gait
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.schema import load_gait
 

@@ -1,4 +1,4 @@
-"""nodes/_common.run_node: the ``executor`` parameter every node started by it has."""
+"""nodes.common.run_node: the ``executor`` parameter every node started by it has."""
 from __future__ import annotations
 
 import time
@@ -13,7 +13,8 @@ def test_unknown_executor_is_a_one_line_error(start_node):
     while proc.alive() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.proc.returncode == 2, proc.output()
-    assert "executor must be one of ('single_threaded', 'events')" in proc.output()
+    assert ("odometry_estimator: executor must be one of single_threaded, events, got 'bogus'"
+            in proc.output())
     assert 'Traceback' not in proc.output()
 
 
@@ -34,7 +35,7 @@ _CONSTRUCTOR_CUT = '''
 import sys, rclpy
 from rclpy.node import Node
 from std_msgs.msg import Bool
-from aibo_gait_ros.nodes._common import run_node
+from aibo_gait_ros.nodes.common import run_node
 
 class Cut(Node):
     """Its constructor publishes after the context went down, as Ctrl-C does mid-way."""
@@ -66,7 +67,7 @@ def test_ctrl_c_inside_a_constructor_is_a_clean_shutdown(domain_id, tmp_path):
 _BUSY = '''
 import sys, time
 from rclpy.node import Node
-from aibo_gait_ros.nodes._common import run_node
+from aibo_gait_ros.nodes.common import run_node
 
 class Busy(Node):
     """Inside a callback almost all the time: 45 ms of work every 50 ms."""

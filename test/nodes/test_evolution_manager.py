@@ -16,7 +16,8 @@ from typing import Callable
 
 import numpy as np
 
-from aibo_gait_ros.core.manager import build_optimizer, parse_gait_id
+from aibo_gait_ros.core.evolution.manager import parse_gait_id
+from aibo_gait_ros.core.evolution.registry import build_optimizer
 from aibo_gait_ros.core.paths import config_dir
 from aibo_gait_ros.core.schema import GaitSet, load_gait, load_schema, save_gait
 

@@ -7,8 +7,12 @@ import time
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.fitness import FitnessAssessor, FitnessConfig
-from aibo_gait_ros.core.odometry import PhaseSample, StepResult
+from aibo_gait_ros.core.fitness.assessor import FitnessAssessor
+from aibo_gait_ros.core.fitness.config import FitnessConfig, fitness_odometry_for
+
+#: the node's defaults: robot ers7, whose fitness odometry is swing_forearm
+DEFAULT = FitnessConfig(fitness_odometry=fitness_odometry_for('ers7'))
+from aibo_gait_ros.core.odometry.steps import PhaseSample, StepResult
 
 DT = 0.008
 STEP = 60            # frames a step (0.48 s)
@@ -51,7 +55,7 @@ def stream(seconds: float, *, gait='g1', t0_frame=0, slow=(None, None), fall_at=
 
 def core(events_and_pauses, config: FitnessConfig | None = None):
     """The core assessor's results for the same events (``None`` items are no-ops)."""
-    a = FitnessAssessor(config or FitnessConfig())
+    a = FitnessAssessor(config or DEFAULT)
     out = []
     for item in events_and_pauses:
         kind, obj = item
@@ -170,19 +174,21 @@ def test_report_matches_the_core(ros, start_node):
     _same(d.reports[0], want[0])
 
 
-def test_swing_forearm_parameter_reports_the_cores_choice(ros, start_node):
-    """``odometry:=swing_forearm``: the report is the core's with that choice, field by
-    field, and not the swing report (the forearms read 1.2× the swing x here, so the measured
-    mean is 1.1× and the error smaller)."""
-    proc = start_node('fitness_assessor', ros_args=['-p', 'odometry:=swing_forearm'])
+def test_robot_parameter_sets_the_fitness_odometry(ros, start_node):
+    """``robot:=ers210``: the fitness odometry is the paper's swing (fitness_odometry_for), and
+    the report is the core's with that choice, field by field — not the ERS-7 default
+    swing_forearm's (the forearms read 1.2× the swing x here, so swing_forearm's measured mean
+    is 1.1× and its error smaller)."""
+    assert fitness_odometry_for('ers210') == 'swing'
+    proc = start_node('fitness_assessor', ros_args=['-p', 'robot:=ers210'])
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0)
-    want = core(ev, FitnessConfig(odometry='swing_forearm'))
-    swing = core(ev)
+    forearm = core(ev)
+    want = swing = core(ev, FitnessConfig(fitness_odometry='swing'))
     assert want[0].status == 'ok'
-    assert want[0].measured_mean[0] == pytest.approx(1.1 * swing[0].measured_mean[0])
-    assert want[0].error < swing[0].error
+    assert forearm[0].measured_mean[0] == pytest.approx(1.1 * swing[0].measured_mean[0])
+    assert forearm[0].error < swing[0].error
     d.play(ev)
     assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
     ros.spin_for(0.3)
@@ -198,12 +204,12 @@ def test_progress_follows_the_core_and_names_the_newest_report(ros, start_node):
     after the stream has ended and still gets the newest)."""
     from aibo_gait_ros.conversions import stamp_to_float, time_to_ns
     from aibo_gait_ros.msg import FitnessProgress
-    from aibo_gait_ros.nodes._common import latched_qos
+    from aibo_gait_ros.nodes.common import latched_qos
     proc = start_node('fitness_assessor')
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0)
-    a = FitnessAssessor(FitnessConfig())
+    a = FitnessAssessor(DEFAULT)
     settled = set()
     for kind, obj in ev:
         {'phase': a.on_phase, 'step': a.on_step, 'imu': lambda o: a.on_imu(*o)}[kind](obj)

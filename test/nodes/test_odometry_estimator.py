@@ -7,10 +7,13 @@ import time
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.forearm_odometry import Forearms
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.odometry import (FRAME_GAP, HindFeet, OdometryEstimator, extrapolate)
-from aibo_gait_ros.core.robot import JOINT_NAMES, LEGS
+from aibo_gait_ros.core.odometry.forearm import Forearms
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
+from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
+from aibo_gait_ros.core.odometry.feet import HindFeet
+from aibo_gait_ros.core.odometry.pose import extrapolate
+from aibo_gait_ros.core.odometry.steps import FRAME_GAP
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 
 FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'measured_rigid',
           'requested', 'executed')
@@ -19,7 +22,7 @@ FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'm
 @pytest.fixture(scope='module')
 def trial():
     """3 s of the ERS-7 start gait walking forward on the simulator (noise on), no ROS."""
-    from aibo_gait_ros.core.evaluate import run_trial
+    from aibo_gait_ros.core.trial.walk import run_trial
     from aibo_gait_ros.core.paths import config_dir
     from aibo_gait_ros.core.schema import load_gait
     gait = load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml')
@@ -165,7 +168,7 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial, tmp_pat
     assert cov[2, 2] == 1e6 and cov[0, 0] > 0     # planar: z unobserved; x grew with distance
     assert proc.alive()
     # the log is flushed per step: complete while the node still runs
-    from aibo_gait_ros.core.odometry_calibration import read_step_log
+    from aibo_gait_ros.core.odometry.step_log import read_step_log
     logged, problems = read_step_log(log)
     assert problems == [] and len(logged) == len(expected)
     for got, u in zip(logged, expected):
@@ -226,7 +229,7 @@ def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_
     """``calibration_file``: the node's odom equals the core's with the same calibration
     (the rigid choice, gains 0.9 / 1.2 / 1.1, cross term y from x 0.07, executed heading,
     step noise); the step results stay raw."""
-    from aibo_gait_ros.core.odometry_calibration import OdometryCalibration, save_calibration
+    from aibo_gait_ros.core.odometry.calibration import OdometryCalibration, save_calibration
     cal = OdometryCalibration(robot='ers7', gait='ers7_initial', heading_source='executed',
                               odom_source='rigid', scale=(0.9, 1.2, 1.1),
                               cross=(0.0, 0.07, 0.0), twist_variance=(1e-4, 2e-4, 3e-3))

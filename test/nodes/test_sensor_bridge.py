@@ -12,7 +12,7 @@ from std_srvs.srv import SetBool
 from nav_msgs.msg import Odometry
 
 from aibo_gait_ros.conversions import time_to_ns
-from aibo_gait_ros.core.robot import JOINT_NAMES, load_robot
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, load_robot
 from aibo_gait_ros.core.sim import standing_pose
 
 NS_PER_FRAME = 8_000_000     # DESIGN.md §2: one frame every 8 ms of sim time

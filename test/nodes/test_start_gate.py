@@ -1,4 +1,4 @@
-"""The learn graph's start-up gate (nodes/_common.StartGate) over real DDS.
+"""The learn graph's start-up gate (nodes/startup.StartGate) over real DDS.
 
 The walking engine with ``wait_for_readers`` (node names) answers no frame until those nodes
 read its ``step_phase`` and its writer has matched them; the odometry estimator and the fitness
@@ -16,7 +16,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 
-from aibo_gait_ros.core.robot import LEGS
+from aibo_gait_ros.core.robot.config import LEGS
 from aibo_gait_ros.msg import FitnessReport, FootContacts
 
 from fake_frames import FakeFrames

@@ -8,10 +8,10 @@ from sensor_msgs.msg import JointState
 
 from aibo_gait_ros.conversions import gait_to_msg
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot import JOINT_NAMES
+from aibo_gait_ros.core.robot.config import JOINT_NAMES
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import GaitParameters
-from aibo_gait_ros.nodes.walking_engine import gait_parameters_qos
+from aibo_gait_ros.nodes.common import latched_qos
 
 from fake_frames import FakeFrames, stamp_ns
 
@@ -38,7 +38,7 @@ def test_gait_switch_at_step_start_and_bad_gait_rejected(ros, start_node):
     engine = start_node('walking_engine')
     f = FakeFrames(ros)
     node = ros.node('gait_sender')
-    pub = node.create_publisher(GaitParameters, 'gait_parameters', gait_parameters_qos())
+    pub = node.create_publisher(GaitParameters, 'gait_parameters', latched_qos())
     cmd = node.create_publisher(Twist, 'cmd_vel', 10)
     assert ros.spin_until(lambda: len(f.phases) >= 10, 30.0), engine.output()
     cmd.publish(Twist())
@@ -111,13 +111,13 @@ def test_hold_waits_for_the_assessor_and_for_the_next_gait(ros, start_node):
     the assessor's fitness/progress, whenever its report comes (the assessor's frontier in
     the core is FitnessAssessor.settled), and stops at the report's stamp + 0.2 s until the
     next gait has arrived. The engine's first frame (0 s) counts as settled."""
-    from aibo_gait_ros.nodes._common import latched_qos
+    from aibo_gait_ros.nodes.common import latched_qos
     from aibo_gait_ros.msg import FitnessProgress
     engine = start_node('walking_engine', ros_args=[
         '-p', 'hold_for_next_gait:=true', '-p', 'handoff_delay:=0.2', '-p', 'hold_timeout:=30.0'])
     node = ros.node('assessor_stand_in')
     prog = node.create_publisher(FitnessProgress, 'fitness/progress', latched_qos())
-    gaits = node.create_publisher(GaitParameters, 'gait_parameters', gait_parameters_qos())
+    gaits = node.create_publisher(GaitParameters, 'gait_parameters', latched_qos())
     f = FakeFrames(ros)
     assert _last_settles_at(ros, f, 200_000_000), engine.output()     # 0 + 0.2 s
     prog.publish(_progress(504_000_000))
@@ -153,7 +153,7 @@ def test_hold_without_assessor_progress_walks_on_after_hold_timeout(ros, start_n
                           20.0), engine.output()
     assert 'no fitness/progress past 0.000 s for 1.0 s' in engine.output()
     from aibo_gait_ros.msg import FitnessProgress
-    from aibo_gait_ros.nodes._common import latched_qos
+    from aibo_gait_ros.nodes.common import latched_qos
     prog = ros.node('assessor_stand_in').create_publisher(FitnessProgress, 'fitness/progress',
                                                           latched_qos())
     t = stamp_ns(f.commands[-1].header.stamp)

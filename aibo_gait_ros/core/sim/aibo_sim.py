@@ -11,15 +11,16 @@ and all noise drawn from one ``numpy.random.Generator`` seeded by ``seed``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 
 import mujoco
 import numpy as np
 
-from aibo_gait_ros.core.backend import GroundTruth, SensorFrame
 from aibo_gait_ros.core.errors import BackendError
-from aibo_gait_ros.core.kinematics import LegKinematics
-from aibo_gait_ros.core.robot import FRAME_DT, JOINT_NAMES, LEGS, RobotConfig, leg_mirror
+from aibo_gait_ros.core.robot.backend import GroundTruth, SensorFrame
+from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, RobotConfig, leg_mirror
+from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.core.sim.field import FieldOptions, FieldProtocol
 from aibo_gait_ros.core.sim.model import build_model
 from aibo_gait_ros.core.sim.sensors import Accelerometer, Encoders, NoiseOptions, PawSwitches
@@ -88,7 +89,7 @@ def _euler(q: np.ndarray) -> tuple[float, float, float]:
 
 
 class AiboSim:
-    """The simulated Aibo. Implements ``core.backend.RobotBackend``.
+    """The simulated Aibo. Implements ``core.robot.backend.RobotBackend``.
 
     Extras beyond the protocol (a real robot cannot give them): ``SensorFrame.truth``
     (:class:`GroundTruth`), :meth:`reset_statistics`, :meth:`contact_fraction`,

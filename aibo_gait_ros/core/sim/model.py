@@ -4,7 +4,7 @@ Bodies: ``trunk`` (free joint; box, head and tail as fixed masses, accelerometer
 per leg ``<leg>_upper`` (hinges ``<leg>_rotator`` then ``<leg>_abductor`` at the hip point —
 MuJoCo applies joints of one body in order, so the rotator is the one nearest the body) and
 ``<leg>_lower`` (hinge ``<leg>_knee``). The hinge axes and all offsets are those of
-``core.kinematics`` (module docstring), so MuJoCo's forward kinematics equals
+``core.robot.kinematics`` (module docstring), so MuJoCo's forward kinematics equals
 ``LegKinematics.forward``. Collision geometry only against the floor: paw balls ``<leg>_paw``,
 knee/elbow spheres ``<leg>_kneeball``, the front lower legs' cowling as capsules along the arc
 (``<leg>_cowl<i>``), shin and upper-leg capsules, trunk box and head. Actuators: position
@@ -22,7 +22,14 @@ from xml.sax.saxutils import quoteattr
 import mujoco
 import numpy as np
 
-from aibo_gait_ros.core.robot import JOINTS, LEGS, RobotConfig, is_front, is_left, leg_mirror
+from aibo_gait_ros.core.robot.config import (
+    JOINTS,
+    LEGS,
+    RobotConfig,
+    is_front,
+    is_left,
+    leg_mirror,
+)
 
 FLOOR_HALF_SIZE = (4.0, 3.0)   # m, visual only (a MuJoCo plane collides everywhere)
 

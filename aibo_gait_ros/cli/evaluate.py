@@ -1,0 +1,53 @@
+"""aibo-gait evaluate --robot R --gait FILE [--scenario S] [--seconds 5] [--seed N] --json
+
+Walks one gait on the simulator, without ROS, and prints one JSON object: fitness, error,
+vibration, fell, steps, and speed_ground_truth / speed_odometry / requested as
+{"x": m/s, "y": m/s, "theta": rad/s} (DESIGN.md §5).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from aibo_gait_ros.core.paths import default_gait
+from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
+from aibo_gait_ros.core.requests import SCENARIOS, make_scenario
+from aibo_gait_ros.core.robot.config import ROBOT_NAMES
+from aibo_gait_ros.core.schema import load_gait
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--robot', default='ers7', choices=list(ROBOT_NAMES))
+    p.add_argument('--gait', type=Path, default=None,
+                   help='gait YAML file (default: the robot\'s starting gait)')
+    p.add_argument('--scenario', default='forward', choices=sorted(SCENARIOS))
+    p.add_argument('--request', type=float, nargs=3, metavar=('X', 'Y', 'THETA'),
+                   help="the request of scenario 'fixed' (m/s, m/s, rad/s)")
+    p.add_argument('--seconds', type=float, default=5.0)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--fitness-odometry', default='', choices=['', *ODOMETRY_SOURCES],
+                   help="the odometry the fitness measures the speed with (default: the "
+                        "robot's, as in aibo-gait learn)")
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def run(args: argparse.Namespace) -> int:
+    from aibo_gait_ros.core.trial.walk import evaluate_gait
+    gait = load_gait(args.gait or default_gait(args.robot))
+    if not args.seconds > 0:
+        print('aibo-gait evaluate: --seconds must be > 0', file=sys.stderr)
+        return 2
+    scenario = make_scenario(args.scenario, robot=args.robot,
+                             request=tuple(args.request) if args.request else None)
+    result = evaluate_gait(args.robot, gait, seconds=args.seconds,
+                           request=tuple(scenario.request(0.0).tolist()), seed=args.seed,
+                           fitness_odometry=args.fitness_odometry or None)
+    result['gait_id'] = gait.gait_id
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+    else:
+        for k in sorted(result):
+            print(f'{k}: {result[k]}')
+    return 0

@@ -1,0 +1,63 @@
+"""aibo-gait learn: start the whole node graph, learn a faster gait, write a results folder.
+
+On the embedded default — simulated ERS-7, walking forward as fast as possible, the paper's
+algorithm, accelerated clock — it learns for --max-evaluations evaluations, shows live
+progress, then re-walks the start and the best gait on fresh seeds (without ROS) and writes
+report.md with plots into --out-dir. A node that dies is restarted and the run goes on;
+Ctrl-C stops everything with the checkpoint kept, and --resume DIR continues the run.
+Every option below is also a launch argument of launch/learn.launch.py, with the same name.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.learn.options import LearnOptions, add_arguments as add_learn_options
+from aibo_gait_ros.learn.options import OPTIONS_FILE, from_arguments, from_saved
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_learn_options(p)
+    p.add_argument('--resume', type=Path, default=None, metavar='DIR',
+                   help="continue the run in DIR from its checkpoint, with the options it was "
+                        'started with (--max-evaluations may raise the budget)')
+
+
+def options(args: argparse.Namespace) -> LearnOptions:
+    """The run's options: a new run's from the command line, a resumed one's from its
+    results folder. Refused with a one-line reason (AiboGaitError)."""
+    try:
+        if args.resume is not None:
+            out = args.resume.resolve()
+            saved = out / OPTIONS_FILE
+            try:
+                data = json.loads(saved.read_text())
+            except FileNotFoundError:
+                raise AiboGaitError(f'{saved} not found: not a learn results folder') from None
+            except (OSError, ValueError) as exc:
+                raise AiboGaitError(f'{saved}: unreadable ({exc})') from None
+            if not isinstance(data, dict):
+                raise AiboGaitError(f'{saved}: not a JSON object')
+            override = {'resume': True, 'out_dir': str(out)}
+            if args.max_evaluations != LearnOptions.max_evaluations:
+                override['max_evaluations'] = args.max_evaluations
+            try:
+                return from_saved(data, **override)
+            except (TypeError, ValueError) as exc:
+                raise AiboGaitError(f'{saved}: {exc}') from None
+        opts = from_arguments(
+            args, out_dir=str(Path(args.out_dir).resolve()) if args.out_dir else '',
+            initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '')
+    except ValueError as exc:
+        raise AiboGaitError(str(exc)) from None
+    out = Path(opts.out_dir).resolve()
+    if (out / 'checkpoint.json').exists():
+        raise AiboGaitError(f'{out} holds a run already; use --resume {out}')
+    return opts
+
+
+def run(args: argparse.Namespace) -> int:
+    from aibo_gait_ros.learn.run import learn
+    return learn(options(args))

@@ -1,0 +1,173 @@
+"""CMA-ES through pycma, behind the ask/tell contract."""
+from __future__ import annotations
+
+import base64
+import pickle
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Mapping
+
+import numpy as np
+
+from aibo_gait_ros.core.errors import OptimizerError
+from aibo_gait_ros.core.evolution.asktell import (
+    UNIFORM_STD,
+    BatchOptimizer,
+    _jsonable,
+)
+
+
+def _import_cma() -> Any:
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')    # pycma warns when matplotlib is missing
+        import cma
+    return cma
+
+
+# --------------------------------------------------------------------------------------- CMA-ES
+@dataclass(frozen=True)
+class CMAESSettings:
+    """Static settings of the CMA-ES peer.
+
+    ``sigma0`` initial step size in units of ``radius`` (default 1/√3: the standard deviation of
+    the paper's U(−r, r) mutation); ``popsize`` λ (None: pycma's 4 + 3·ln n, 13 for 26 genes);
+    ``noise_handling`` switches ``cma.NoiseHandler`` on; ``noise_evaluations`` its (min, start,
+    max) number of evaluations aggregated (median) per solution; ``noise_reevaluations`` how many
+    solutions are re-evaluated per iteration to measure the noise (None: pycma's 2 + λ/20);
+    ``noise_epsilon`` the relative perturbation of a re-evaluated solution (pycma's default);
+    ``max_generations`` stop after that many batches (None: only pycma's own criteria);
+    ``cma_options`` further ``cma.CMAOptions``, applied last. By default pycma's absolute
+    function-value tolerances (``tolfun``, ``tolfunhist``) are switched off: with eq. (15)'s
+    ``exp(...)`` fitness, values of 1e-20 are normal and would stop pycma at once; the budget
+    ends a robot run.
+    """
+
+    sigma0: float = UNIFORM_STD
+    popsize: int | None = None
+    noise_handling: bool = False
+    noise_evaluations: tuple[int, int, int] = (1, 1, 5)
+    noise_reevaluations: float | None = None
+    noise_epsilon: float = 1e-7
+    max_generations: int | None = None
+    cma_options: dict[str, Any] = field(default_factory=dict)
+
+
+class CMAES(BatchOptimizer):
+    """pycma's CMA-ES behind the asynchronous ask/tell contract (maximising)."""
+
+    Settings: ClassVar[type] = CMAESSettings
+    name: ClassVar[str] = 'cmaes'
+    settings: CMAESSettings
+
+    def _validate_settings(self) -> None:
+        s = self.settings
+        if not s.sigma0 > 0:
+            raise OptimizerError(f'sigma0 must be > 0, got {s.sigma0}')
+        if s.popsize is not None and s.popsize < 2:
+            raise OptimizerError(f'popsize must be >= 2, got {s.popsize}')
+        lo, start, hi = (int(v) for v in s.noise_evaluations)
+        if not 1 <= lo <= start <= hi:
+            raise OptimizerError(f'noise_evaluations must be (min, start, max) with 1 <= min <= '
+                                 f'start <= max, got {s.noise_evaluations}')
+
+    # pycma uses numpy's global generator: give it our own, saved and restored around each call
+    def _call_cma(self, fn: Callable[[], Any]) -> Any:
+        saved = np.random.get_state()
+        np.random.set_state(self._np_state)
+        try:
+            return fn()
+        finally:
+            self._np_state = np.random.get_state()
+            np.random.set_state(saved)
+
+    def _init_state(self) -> None:
+        cma = _import_cma()
+        s = self.settings
+        self._np_state = np.random.RandomState(int(self.rng.integers(2**32))).get_state()
+        # pycma's samples come from its 'randn' option: a private RandomState, pickled with the
+        # strategy (so a restored strategy continues it); its few other draws from numpy's global
+        # generator (NoiseHandler, ...) run on self._np_state, swapped in by _call_cma
+        sampler = np.random.RandomState(int(self.rng.integers(2**32)))
+        options = {'CMA_stds': list(self.radius), 'bounds': [list(self.lower), list(self.upper)],
+                   'randn': sampler.randn,
+                   'seed': np.nan, 'verbose': -9, 'verb_log': 0, 'verb_disp': 0,
+                   'tolfun': 0, 'tolfunhist': 0}
+        if s.popsize is not None:
+            options['popsize'] = int(s.popsize)
+        options.update(s.cma_options)
+        self._es = self._call_cma(lambda: cma.CMAEvolutionStrategy(list(self.x0), s.sigma0, options))
+        self._nh = None
+        if s.noise_handling:
+            lo, start, hi = (int(v) for v in s.noise_evaluations)
+            self._nh = cma.NoiseHandler(self._es.N, maxevals=[lo, start, hi],
+                                        reevals=s.noise_reevaluations, epsilon=s.noise_epsilon)
+        self._phase = 'sample'
+        self._X: list[np.ndarray] = []        # the solutions pycma asked, as it returned them
+        self._values: list[float] = []         # their pycma values (−fitness, aggregated)
+        self._idx: list[int] = []              # indices re-evaluated for the noise measurement
+        self._evals = 1                        # evaluations per solution in the current batch
+
+    def _sample_batch(self) -> list[np.ndarray]:
+        self._phase = 'sample'
+        self._X = [np.asarray(x, dtype=float) for x in self._call_cma(self._es.ask)]
+        self._evals = int(self._nh.evaluations) if self._nh is not None else 1
+        # each solution is evaluated self._evals times, aggregated by the median (pycma's fmin)
+        return [np.clip(x, self.lower, self.upper) for x in self._X for _ in range(self._evals)]
+
+    def _first_batch(self) -> list[np.ndarray]:
+        return self._sample_batch()
+
+    def _next_batch(self, xs: list[np.ndarray], fitnesses: np.ndarray) -> list[np.ndarray]:
+        per = fitnesses.reshape(-1, self._evals)
+        if self._phase == 'sample':
+            # pycma minimises: tell it −fitness
+            self._values = [float(-np.median(row)) for row in per]
+            self._call_cma(lambda: self._es.tell(self._X, self._values))
+            if self._nh is None:
+                return self._sample_batch()
+            # NoiseHandler.reeval, split so the re-evaluations are an asynchronous batch
+            self._idx = [int(i) for i in self._call_cma(lambda: self._nh.indices(self._values))]
+            if not self._idx:
+                return self._sample_batch()
+            self._phase = 'reevaluate'
+            eps = self._nh.epsilon
+            batch = []
+            for i in self._idx:
+                for _ in range(self._evals):
+                    x = self._call_cma(lambda: self._es.ask(1, self._X[i], eps)[0]) if eps else self._X[i]
+                    batch.append(np.clip(np.asarray(x, dtype=float), self.lower, self.upper))
+            return batch
+        # phase 'reevaluate': NoiseHandler.update_measure and treat, as in NoiseHandler.__call__
+        nh = self._nh
+        nh.fit = list(self._values)
+        nh.fitre = list(self._values)
+        for row, i in zip(per, self._idx):
+            nh.fitre[i] = float(-np.median(row))
+        nh.idx = np.asarray(self._idx)
+        nh.evaluations_just_done = self._evals * len(self._idx)
+        self._call_cma(nh.update_measure)
+        self._es.sigma *= nh.treat()            # sigma increase when noise is detected
+        self.history[-1]['noise_s'] = float(nh.noiseS)
+        return self._sample_batch()
+
+    def _stop_reasons(self) -> dict[str, Any]:
+        reasons = self._call_cma(lambda: self._es.stop())
+        return {str(k): _jsonable(v) for k, v in dict(reasons).items()}
+
+    def _extra_state(self) -> dict[str, Any]:
+        # pycma's state is a large object graph: kept as a base64 pickle (JSON-compatible, not
+        # human-readable; load only checkpoints you wrote yourself)
+        blob = pickle.dumps({'es': self._es, 'nh': self._nh, 'phase': self._phase, 'X': self._X,
+                             'values': self._values, 'idx': self._idx, 'evals': self._evals})
+        return {'pycma': base64.b64encode(blob).decode('ascii'),
+                'np_random': _jsonable(self._np_state)}
+
+    def _load_extra_state(self, state: Mapping[str, Any]) -> None:
+        _import_cma()
+        data = pickle.loads(base64.b64decode(state['pycma']))
+        self._es, self._nh = data['es'], data['nh']
+        self._phase, self._X, self._values = data['phase'], data['X'], data['values']
+        self._idx, self._evals = data['idx'], data['evals']
+        name, keys, pos, has_gauss, cached = state['np_random']
+        self._np_state = (str(name), np.array(keys, dtype=np.uint32), int(pos), int(has_gauss),
+                          float(cached))

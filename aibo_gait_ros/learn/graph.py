@@ -1,0 +1,139 @@
+"""The learning node graph as data: which nodes, in which namespaces, with which parameters.
+
+One description serves ``aibo-gait learn`` (which starts every node as its own process) and
+``launch/learn.launch.py`` (for users with a full ROS 2 install), so the two always agree.
+No rclpy import here.
+
+Per robot (namespace ``''`` for one robot, ``robot1 .. robotK`` for several): sensor_bridge,
+walking_engine, odometry_estimator, fitness_assessor, motion_requester. In accelerated mode
+the bridge publishes the robot's ``clock``; the nodes that read their node clock (the motion
+requester's sim-time timer) remap ``/clock`` to it and run with ``use_sim_time``. The engine,
+odometry and assessor work on the messages' stamps alone, so they do not follow the clock
+(each ``clock`` message would wake them for nothing), and the bridge publishes ``clock``
+only as often as the requester's timer needs it. The evolution manager is under no robot's
+clock.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from aibo_gait_ros.core.bridge.pacing import START_TIME
+from aibo_gait_ros.learn.options import LearnOptions
+
+ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
+               'motion_requester')
+#: the robot nodes that read their node clock in accelerated mode (use_sim_time)
+SIM_CLOCK_NODES = ('motion_requester',)
+#: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
+REQUEST_RATE = 25.0
+#: s (steady clock) after which a shut start-up gate ends its node's process, so that the
+#: supervisor starts it anew (nodes.startup.StartGate: Fast DDS shared memory may never deliver
+#: to a process restarted after a kill -9); the gates open in 1–2 s, 5 s on a loaded machine
+GATE_TIMEOUT = 30.0
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node process: executable, namespace, parameters, remappings."""
+
+    executable: str
+    namespace: str = ''
+    parameters: dict[str, Any] = field(default_factory=dict)
+    remappings: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def label(self) -> str:
+        return f'{self.namespace}/{self.executable}' if self.namespace else self.executable
+
+    def params_file_name(self) -> str:
+        return self.label.replace('/', '__') + '.yaml'
+
+    def params_yaml(self) -> str:
+        """A ROS 2 parameter file for this node (``/**:`` applies to the node it is given to)."""
+        return yaml.safe_dump({'/**': {'ros__parameters': self.parameters}}, sort_keys=True)
+
+    def ros_args(self, params_file: Path) -> list[str]:
+        """Arguments after ``--ros-args`` to start it as ``ros2 run`` would."""
+        args: list[str] = []
+        if self.namespace:
+            args += ['-r', f'__ns:=/{self.namespace}']
+        for src, dst in self.remappings:
+            args += ['-r', f'{src}:={dst}']
+        args += ['--params-file', str(params_file)]
+        return args
+
+
+def robot_namespaces(count: int) -> list[str]:
+    """'' for one robot, robot1..robotK for several."""
+    if count < 1:
+        raise ValueError(f'robots must be >= 1, got {count}')
+    return [''] if count == 1 else [f'robot{i + 1}' for i in range(count)]
+
+
+def build_graph(opts: LearnOptions) -> list[NodeSpec]:
+    """Every node of a learning run, robots first, the evolution manager last."""
+    accelerated = opts.accelerated
+    mode = opts.clock_mode
+    specs: list[NodeSpec] = []
+    executor = {'executor': opts.executor}
+    for k, ns in enumerate(robot_namespaces(opts.robots)):
+        clock_topic = f'/{ns}/clock' if ns else '/clock'
+        sim_clock = {'use_sim_time': True} if accelerated else {}
+        remap = ((('/clock', clock_topic),) if accelerated and ns else ())
+        specs.append(NodeSpec('sensor_bridge', ns, {
+            **executor, 'robot': opts.robot, 'clock_mode': mode, 'seed': opts.seed * 1000 + k,
+            'field_protocol': opts.field_protocol, 'publish_ground_truth': opts.publish_ground_truth,
+            # far end of the field behind the robot: the longest walk before the first turn
+            'start_pose': [-1.6, 0.3 * (k - (opts.robots - 1) / 2), 0.0],
+            # longer than the engine's hold for the next gait (4 s): while it waits for the
+            # evolution manager, sim time must not move on
+            'lockstep_timeout': 5.0,
+            # accelerated: as often as the requester's timer needs the clock; the back
+            # switch on every change (and once a second), not every frame
+            **({'clock_period': 1.0 / REQUEST_RATE, 'back_switch_period': 1.0}
+               if accelerated else {}),
+        }))
+        specs.append(NodeSpec('walking_engine', ns, {
+            **executor, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
+            'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
+            'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
+            # the start-up gate (nodes/startup.StartGate): sim time starts once the odometry
+            # estimator and the assessor, connected, subscribe to step_phase
+            **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}
+               if accelerated else {}),
+            # the gait's clock starts when the bridge restarts the robot, not when the bridge
+            # received the first answer (a command in flight for 0.17 s had let the engine
+            # step 11 free-run frames ahead: the first window 88 ms late, test_learn)
+            **({'start_time': START_TIME} if accelerated else {}),
+        }))
+        # nobody in the learn graph listens to odom: 10 Hz instead of every frame
+        specs.append(NodeSpec('odometry_estimator', ns, {
+            **executor, 'robot': opts.robot, 'odom_rate': 10.0,
+            'wait_for_readers': ['fitness_assessor'], 'gate_timeout': GATE_TIMEOUT,
+        }))
+        specs.append(NodeSpec('fitness_assessor', ns, {
+            **executor,
+            # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
+            'wait_for_readers': ['evolution_manager', *(['walking_engine'] if accelerated else [])],
+            'gate_timeout': GATE_TIMEOUT, 'robot': opts.robot,
+            'fitness_odometry': opts.fitness_odometry,
+        }))
+        specs.append(NodeSpec('motion_requester', ns, {
+            **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
+            'rate': REQUEST_RATE, **sim_clock,
+        }, remap))
+    specs.append(NodeSpec('evolution_manager', '', {
+        'robot': opts.robot, 'optimizer': opts.optimizer, 'seed': opts.seed,
+        'population_size': opts.population_size, 'initial_gait': opts.initial_gait,
+        **({'optimizer_options': json.dumps({'restart_every': opts.restart_every})}
+           if opts.optimizer == 'paper' and opts.restart_every > 0 else {}),
+        'robots': robot_namespaces(opts.robots), 'out_dir': str(Path(opts.out_dir).resolve()),
+        'resume': opts.resume, 'max_evaluations': opts.max_evaluations,
+        'run_id': f'learn-s{opts.seed}', 'handoff_delay': opts.handoff_delay,
+    }))
+    return specs

@@ -1,0 +1,84 @@
+"""Ground-truth speed per evaluated gait (evaluation only: learning never sees it).
+
+Fed every frame with the robot's true body twist, the active gait id (from ``step_phase``)
+and the back switch. A gait's speed is the mean true twist over the frames in which it was
+active, excluding the first ``transition`` s after it took over and ``transition`` s after
+every release of the back switch (the same time the fitness assessor ignores), and the frames
+while the switch is pressed (the robot is in the air).
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: the columns of ground_truth.csv
+TRUTH_FIELDS = ('robot', 'gait_id', 'truth_x', 'truth_y', 'truth_theta', 'frames', 'start', 'end')
+
+
+@dataclass(frozen=True)
+class TruthRecord:
+    gait_id: str
+    speed: tuple[float, float, float]   # mean (vx, vy, wz), m/s, m/s, rad/s, body heading
+    frames: int
+    start: float                        # s, sim time the gait took over
+    end: float
+
+
+class TruthSpeed:
+    """Accumulates one robot's ground-truth twist per gait id."""
+
+    def __init__(self, transition: float = 2.0) -> None:
+        self.transition = transition
+        self._gait: str | None = None
+        self._start = 0.0
+        self._last = 0.0
+        self._quiet_from = 0.0
+        self._sum = np.zeros(3)
+        self._n = 0
+        self._pressed = False
+
+    def switch(self, stamp: float, pressed: bool) -> None:
+        if self._pressed and not pressed:
+            self._quiet_from = stamp + self.transition
+        self._pressed = pressed
+
+    def frame(self, stamp: float, gait_id: str, twist: np.ndarray) -> TruthRecord | None:
+        """Add a frame; returns the finished record of the previous gait on a change."""
+        done = None
+        if gait_id != self._gait:
+            done = self.flush()
+            self._gait, self._start = gait_id, stamp
+            self._quiet_from = stamp + self.transition
+            self._sum, self._n = np.zeros(3), 0
+        self._last = stamp
+        if not self._pressed and stamp >= self._quiet_from:
+            self._sum += np.asarray(twist, dtype=float)
+            self._n += 1
+        return done
+
+    def flush(self) -> TruthRecord | None:
+        if self._gait is None:
+            return None
+        mean = self._sum / self._n if self._n else np.full(3, np.nan)
+        rec = TruthRecord(self._gait, (float(mean[0]), float(mean[1]), float(mean[2])),
+                          self._n, self._start, self._last)
+        self._gait = None
+        return rec
+
+
+def read_truth(path: Path) -> dict[str, dict[str, float]]:
+    """ground_truth.csv (the learn monitor's) as {gait_id: {'x', 'y', 'theta', 'frames', 'start',
+    'end'}}: the mean true twist of each gait and the sim time it walked (s)."""
+    out: dict[str, dict[str, float]] = {}
+    if not path.is_file():
+        return out
+    with open(path, newline='') as f:
+        for row in csv.DictReader(f):
+            out[row['gait_id']] = {'x': float(row['truth_x']), 'y': float(row['truth_y']),
+                                   'theta': float(row['truth_theta']),
+                                   'frames': float(row['frames']),
+                                   'start': float(row['start']), 'end': float(row['end'])}
+    return out

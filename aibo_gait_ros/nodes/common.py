@@ -1,0 +1,153 @@
+"""What every node's ``main`` shares: init, spin, clean shutdown, one-line errors, QoS.
+
+Every node started through :func:`run_node` has the parameter :data:`EXECUTOR`:
+``single_threaded`` spins it with rclpy's SingleThreadedExecutor; ``events`` with
+``rclpy.experimental.EventsExecutor``, whose per-message cost is a fraction of it (the executor
+loop runs in C++). The EventsExecutor's ``spin()`` fires no timer with these wheels, so it is
+spun with ``spin_once`` in a loop, which fires them (steady and sim time).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+from aibo_gait_ros.cdr import CdrError, CdrReader
+from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.nodes import EXECUTORS
+from aibo_gait_ros.nodes.parameters import Param, declare
+
+#: every node's ``executor`` parameter
+EXECUTOR = Param('executor', EXECUTORS[0],
+                 "the rclpy executor that spins the node: single_threaded, or events (rclpy's "
+                 'EventsExecutor: about half the CPU per message; the learn graph\'s choice)',
+                 choices=EXECUTORS)
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
+             executor_factory: Callable[[], object] | None = None) -> int:
+    """Create the node, spin it until Ctrl-C / shutdown, clean up (the rclpy Jazzy idiom).
+
+    The executor is ``executor_factory()`` if given, else the one the node's ``executor``
+    parameter names.
+
+    A configuration error (:class:`AiboGaitError`) ends the process with a one-line reason
+    and exit code 2 instead of a traceback.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    _quiet_sigint()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        kind = (node.get_parameter('executor').value if node.has_parameter('executor')
+                else declare(node, [EXECUTOR])['executor'])
+        if kind not in EXECUTORS:
+            raise AiboGaitError(f'executor must be one of {EXECUTORS}, got {kind!r}')
+        if executor_factory is not None:
+            executor = executor_factory()
+        elif kind == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if kind == 'events' and executor_factory is None:
+            context = node.context
+            while context.ok():
+                executor.spin_once(timeout_sec=1.0)
+        else:
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        # Ctrl-C shuts the context down from rclpy's signal handler; a SingleThreadedExecutor
+        # between two waits then fails to build its next wait set ("the given context is not
+        # valid", seen once in the suite): that is the shutdown, not an error. Likewise a
+        # publish in the node's constructor after the Ctrl-C (the evolution manager's first
+        # status, seen once in the suite: "publisher's context is invalid"; node still None)
+        if rclpy.ok():
+            raise
+    except (AiboGaitError, ParameterException) as exc:
+        # a configuration error: one line, no traceback, and exit 2 (a supervisor does not
+        # retry it). ParameterException: rclpy refused a parameter (out of its range, of the
+        # wrong type)
+        # the node's name; before the node exists (its constructor refused a parameter), the
+        # executable's, which ros2 run and the supervisor name it after
+        name = node.get_name() if node is not None else os.path.basename(sys.argv[0]) or 'node'
+        print(f'{name}: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    exit_reason = getattr(node, 'exit_reason', None)   # exit_node: a callback ended it
+    if exit_reason is not None:
+        print(exit_reason[1], file=sys.stderr)
+        return exit_reason[0]
+    return 0
+
+
+def _quiet_sigint() -> None:
+    """SIGINT shuts the node down through rclpy's own handler only (it shuts the context down,
+    and the spin ends with ExternalShutdownException), not also as a KeyboardInterrupt raised
+    inside whatever callback runs at that moment: the EventsExecutor logs that as ``[FATAL]
+    Exception in 'subscriptions' callback:`` with an empty message, which every node of every
+    learn run printed when the supervisor stopped it. A handler the program set itself (not
+    Python's default) is left alone."""
+    if (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+        signal.signal(signal.SIGINT, lambda signum, frame: None)
+
+
+def exit_node(node: Node, reason: str, code: int = 3) -> None:
+    """End the process from inside a callback: log ``reason``, shut the node's context down;
+    :func:`run_node` then prints the reason as one line and returns ``code``."""
+    node.get_logger().error(reason)
+    node.exit_reason = (code, f'{node.get_name()}: {reason}')   # type: ignore[attr-defined]
+    rclpy.try_shutdown(context=node.context)
+
+
+def subscribe_fields(node: Node, msg_type, topic: str, callback, qos, fields: Sequence[str]):
+    """A raw subscription whose ``callback`` gets a view of only ``fields`` of each message
+    (aibo_gait_ros.cdr.CdrReader: a few µs instead of rclpy's 70–230 µs message object per
+    per-frame message). The view has the message's attribute paths for those fields, so the
+    conversions read it as they read a message. Bytes that cannot be read are skipped with a
+    warning (at most one a second)."""
+    reader = CdrReader(msg_type, fields)
+
+    def on_bytes(data: bytes) -> None:
+        try:
+            view = reader.read(data)
+        except CdrError as exc:
+            node.get_logger().warning(f'{topic}: skipped a message: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        callback(view)
+    return node.create_subscription(msg_type, topic, on_bytes, qos, raw=True)
+
+
+def latched_qos():
+    """Reliable, transient-local, depth 1: a reader that starts later still gets the newest
+    message (the current gait, the manager's status, the assessor's progress)."""
+    return QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                      durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def reliable_qos(depth: int):
+    """Reliable, volatile QoS with the given depth (odometry/fitness inputs: DESIGN §2)."""
+    return QoSProfile(depth=depth, history=QoSHistoryPolicy.KEEP_LAST,
+                      reliability=QoSReliabilityPolicy.RELIABLE,
+                      durability=QoSDurabilityPolicy.VOLATILE)

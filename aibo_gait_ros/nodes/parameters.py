@@ -1,0 +1,114 @@
+"""Node parameters as ROS users expect them: declared with a ``ParameterDescriptor``.
+
+Each node lists its parameters once, as :class:`Param` entries (name, default, description,
+range or choices). :func:`declare` declares them with descriptors — so ``ros2 param describe``
+and rqt show their meaning and rclpy enforces their ranges — and returns their values;
+:func:`document` writes the "Parameters:" section of the node's class docstring from the same
+list; the shipped ``config/params/<node>.yaml`` files hold the same defaults
+(``ros__parameters`` form, for ``--ros-args --params-file``).
+
+A default may depend on another parameter (the fitness odometry on the robot): such a
+:class:`Param` has ``default=None`` and a ``default_from`` function of the values declared
+before it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+
+from aibo_gait_ros.core.errors import AiboGaitError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: its default, what it means (units first), and its valid values."""
+
+    name: str
+    default: Any
+    description: str
+    #: inclusive bounds of a number (rclpy rejects a value outside, NaN included)
+    low: float | None = None
+    high: float | None = None
+    #: the valid values of a string parameter
+    choices: Sequence[str] = ()
+    #: a default computed from the values declared before this parameter
+    default_from: Callable[[Mapping[str, Any]], Any] | None = None
+
+    def descriptor(self, default: Any) -> ParameterDescriptor:
+        text = self.description
+        if self.choices:
+            text += f' One of: {", ".join(self.choices)}.'
+        d = ParameterDescriptor(name=self.name, description=text)
+        if self.choices:
+            d.additional_constraints = f'one of {", ".join(self.choices)}'
+        if self.low is not None or self.high is not None:
+            low = -math.inf if self.low is None else self.low
+            high = math.inf if self.high is None else self.high
+            if isinstance(default, bool):
+                pass
+            elif isinstance(default, int):
+                d.integer_range = [IntegerRange(from_value=int(max(low, -2**62)),
+                                                to_value=int(min(high, 2**62)), step=0)]
+            elif isinstance(default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                             to_value=float(high), step=0.0)]
+        return d
+
+
+def declare(node: Node, params: Sequence[Param]) -> dict[str, Any]:
+    """Declare every parameter of ``params`` on ``node`` (with descriptors) and return their
+    values by name. A string outside its choices is an :class:`AiboGaitError` (the node ends
+    with that one line); rclpy itself refuses a number out of range or of the wrong type."""
+    values: dict[str, Any] = {}
+    for p in params:
+        default = p.default if p.default_from is None else p.default_from(values)
+        value = node.declare_parameter(p.name, default, p.descriptor(default)).value
+        if p.choices and value not in p.choices:
+            raise AiboGaitError(f'{p.name} must be one of {", ".join(p.choices)}, '
+                                f'got {value!r}')
+        values[p.name] = value
+    return values
+
+
+def from_fields(options: type, exclude: Sequence[str] = ()) -> list[Param]:
+    """:class:`Param` entries for the fields of a core options dataclass, whose metadata
+    holds ``doc`` and optionally ``range`` (the sim backend's options)."""
+    out = []
+    for f in dataclasses.fields(options):
+        if f.name in exclude:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        low, high = f.metadata.get('range', (None, None))
+        out.append(Param(f.name, default, f.metadata.get('doc', ''), low, high,
+                         tuple(f.metadata.get('choices', ()))))
+    return out
+
+
+def document(params: Sequence[Param], indent: str = '        ') -> str:
+    """The "Parameters:" entries of a class docstring: ``name (type, default): description``."""
+    lines = []
+    for p in params:
+        default = 'per robot' if p.default_from is not None else repr(p.default)
+        kind = type(p.default).__name__ if p.default is not None else 'str'
+        if isinstance(p.default, list):
+            kind = f'{type(p.default[0]).__name__ if p.default else "str"}[]'
+        text = p.description + (f' One of: {", ".join(p.choices)}.' if p.choices else '')
+        if p.low is not None or p.high is not None:
+            text += f' Range [{p.low if p.low is not None else "-inf"}, ' \
+                    f'{p.high if p.high is not None else "inf"}].'
+        lines.append(f'{indent}{p.name} ({kind}, {default}): {text}')
+    return '\n'.join(lines)
+
+
+def documented(params: Sequence[Param]) -> Callable[[type], type]:
+    """A class decorator: the ``{PARAMETERS}`` mark of the node's docstring becomes
+    :func:`document` of ``params``, so the docstring and the declarations never disagree."""
+    def deco(cls: type) -> type:
+        cls.__doc__ = (cls.__doc__ or '').replace('{PARAMETERS}', document(params).lstrip())
+        return cls
+    return deco
