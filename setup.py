@@ -158,6 +158,9 @@ class build_py(_build_py):
 
     def run(self) -> None:
         self.run_command('build_interfaces')
+        # a module removed from the source must not survive in the build tree (and be
+        # installed from there): build the package afresh every time
+        shutil.rmtree(Path(self.build_lib) / PACKAGE, ignore_errors=True)
         super().run()
         staging = self.get_finalized_command('build_interfaces').staging
         gen = _staged_python(staging)

@@ -55,7 +55,7 @@ PARAMETERS = (
           'being skipped'),
     Param('result_wait', D.result_wait,
           "s of step clock past the window's end to wait for late steps", 0.0, 3600.0),
-    Param('fall_tilt_deg', math.degrees(D.fall_tilt),
+    Param('fall_tilt_deg', round(math.degrees(D.fall_tilt), 9),
           'deg; a fall is the filtered accelerometer this far from body +z for fall_time',
           0.0, 180.0),
     Param('fall_time', D.fall_time, 's of IMU time the fall tilt must last', 0.0, 3600.0),

@@ -112,3 +112,96 @@ def documented(params: Sequence[Param]) -> Callable[[type], type]:
         cls.__doc__ = (cls.__doc__ or '').replace('{PARAMETERS}', document(params).lstrip())
         return cls
     return deco
+
+
+def node_classes() -> dict[str, type]:
+    """Every node of the package: executable name -> its Node subclass (a module of
+    :mod:`aibo_gait_ros.nodes` with a ``main`` is an executable of that name)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import aibo_gait_ros.nodes as nodes
+    out = {}
+    for info in pkgutil.iter_modules(nodes.__path__):
+        mod = importlib.import_module(f'{nodes.__name__}.{info.name}')
+        if not callable(getattr(mod, 'main', None)):
+            continue
+        classes = [c for _, c in inspect.getmembers(mod, inspect.isclass)
+                   if issubclass(c, Node) and c.__module__ == mod.__name__]
+        if len(classes) == 1:
+            out[info.name] = classes[0]
+    return out
+
+
+#: parameters rclpy declares on every node; not ours to ship
+_ROS_OWN = ('use_sim_time', 'start_type_description_service')
+
+
+def declared(node: Node) -> dict[str, Any]:
+    """The parameters ``node`` declared and their values (rclpy's own left out)."""
+    return {name: p.value for name, p in node._parameters.items()
+            if name not in _ROS_OWN}
+
+
+def params_yaml(executable: str, values: Mapping[str, Any]) -> str:
+    """``config/params/<executable>.yaml``: the node's parameters in ``ros__parameters`` form
+    under ``/**/<executable>`` (the node in any namespace)."""
+    import yaml
+    head = (f'# {executable}: every parameter with its default, for\n'
+            f'#   ros2 run aibo_gait_ros {executable} --ros-args --params-file <this file>\n'
+            f'# (ros2 param describe shows each one\'s meaning and range). Written by\n'
+            f'# python -m aibo_gait_ros.nodes.parameters config/params from the declarations.\n')
+    return head + yaml.safe_dump({f'/**/{executable}': {'ros__parameters': dict(values)}},
+                                 sort_keys=False, default_flow_style=None, width=99)
+
+
+def defaults_of(cls: type, *, args: Sequence[str] = (), domain_id: int | None = None
+                ) -> dict[str, Any]:
+    """Instantiate node class ``cls`` in a context of its own (``args``: its ROS arguments,
+    e.g. a params file) and return what it declared; the current directory should be a
+    scratch one (the evolution manager creates its results folder)."""
+    import rclpy
+    from rclpy.context import Context
+    context = Context()
+    rclpy.init(args=['node', '--ros-args', *args] if args else None, context=context,
+               domain_id=domain_id)
+    try:
+        node = cls(context=context)
+        try:
+            return declared(node)
+        finally:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write ``<dir>/<node>.yaml`` for every node from what it declares."""
+    import os
+    import sys
+    import tempfile
+    from pathlib import Path
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if len(argv) != 1:
+        print('usage: python -m aibo_gait_ros.nodes.parameters DIR', file=sys.stderr)
+        return 2
+    out = Path(argv[0]).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory() as scratch:
+        os.chdir(scratch)
+        try:
+            for name, cls in sorted(node_classes().items()):
+                (out / f'{name}.yaml').write_text(params_yaml(name, defaults_of(cls)))
+                print(f'wrote {out / name}.yaml')
+        finally:
+            os.chdir(here)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

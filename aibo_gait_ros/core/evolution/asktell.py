@@ -49,7 +49,8 @@ from aibo_gait_ros.core.errors import CandidateError, OptimizerError
 
 __all__ = [
     'Candidate', 'CandidateLike', 'OptimizerResult', 'Optimizer', 'BatchOptimizer',
-    'rng_state', 'rng_from_state', 'check_bounds', 'UNIFORM_STD',
+    'rng_state', 'rng_from_state', 'check_bounds', 'jsonable', 'settings_from_dict',
+    'settings_from_kwargs', 'UNIFORM_STD',
 ]
 
 
@@ -121,7 +122,7 @@ class Optimizer(Protocol):
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:
     """JSON-compatible copy of a Generator's ``bit_generator.state``."""
-    return _jsonable(rng.bit_generator.state)
+    return jsonable(rng.bit_generator.state)
 
 
 def rng_from_state(state: Mapping[str, Any]) -> np.random.Generator:
@@ -131,14 +132,14 @@ def rng_from_state(state: Mapping[str, Any]) -> np.random.Generator:
     return np.random.Generator(bit_generator)
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Recursively turn numpy scalars/arrays and tuples into JSON-compatible values."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
+        return [jsonable(v) for v in value.tolist()]
     if isinstance(value, np.integer):
         return int(value)
     if isinstance(value, np.floating):
@@ -373,7 +374,7 @@ class BatchOptimizer:
     # ----------------------------------------------------------------- state
     def state_dict(self) -> dict[str, Any]:
         """The whole dynamic state as JSON-compatible data."""
-        return _jsonable({
+        return jsonable({
             'optimizer': self.name,
             'settings': dataclasses.asdict(self.settings),
             'x0': self.x0, 'lower': self.lower, 'upper': self.upper, 'radius': self.radius,
@@ -396,7 +397,7 @@ class BatchOptimizer:
         self = cls.__new__(cls)
         self.x0, self.lower, self.upper, self.radius = check_bounds(
             state['x0'], state['lower'], state['upper'], state['radius'])
-        self.settings = _settings_from_dict(cls.Settings, state['settings'])
+        self.settings = settings_from_dict(cls.Settings, state['settings'])
         self.rng = rng_from_state(state['rng'])
         self.generation = int(state['generation'])
         self.evaluations = int(state['evaluations'])
@@ -414,7 +415,7 @@ class BatchOptimizer:
         return self
 
 
-def _settings_from_dict(settings_type: type, data: Mapping[str, Any]) -> Any:
+def settings_from_dict(settings_type: type, data: Mapping[str, Any]) -> Any:
     """Build a settings dataclass from a dict, turning lists back into tuples where the
     default is a tuple."""
     kwargs = {}

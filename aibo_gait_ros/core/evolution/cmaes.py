@@ -13,7 +13,7 @@ from aibo_gait_ros.core.errors import OptimizerError
 from aibo_gait_ros.core.evolution.asktell import (
     UNIFORM_STD,
     BatchOptimizer,
-    _jsonable,
+    jsonable,
 )
 
 
@@ -152,7 +152,7 @@ class CMAES(BatchOptimizer):
 
     def _stop_reasons(self) -> dict[str, Any]:
         reasons = self._call_cma(lambda: self._es.stop())
-        return {str(k): _jsonable(v) for k, v in dict(reasons).items()}
+        return {str(k): jsonable(v) for k, v in dict(reasons).items()}
 
     def _extra_state(self) -> dict[str, Any]:
         # pycma's state is a large object graph: kept as a base64 pickle (JSON-compatible, not
@@ -160,7 +160,7 @@ class CMAES(BatchOptimizer):
         blob = pickle.dumps({'es': self._es, 'nh': self._nh, 'phase': self._phase, 'X': self._X,
                              'values': self._values, 'idx': self._idx, 'evals': self._evals})
         return {'pycma': base64.b64encode(blob).decode('ascii'),
-                'np_random': _jsonable(self._np_state)}
+                'np_random': jsonable(self._np_state)}
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
         _import_cma()

@@ -14,8 +14,8 @@ from aibo_gait_ros.core.evolution.asktell import (
     Candidate,
     CandidateLike,
     OptimizerResult,
-    _jsonable,
-    _settings_from_dict,
+    jsonable,
+    settings_from_dict,
 )
 
 #: the smallest positive float: the log of an underflowed fitness
@@ -241,7 +241,7 @@ class ReEvaluating:
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-compatible state, the inner optimizer's included."""
-        return _jsonable({
+        return jsonable({
             'optimizer': self.name,
             'settings': dataclasses.asdict(self.settings),
             'inner': self.inner.state_dict(),
@@ -260,7 +260,7 @@ class ReEvaluating:
             raise OptimizerError(f'state of {state.get("optimizer")!r} given to {cls.__name__}')
         if not isinstance(inner, BatchOptimizer):
             raise OptimizerError('a re-evaluation wrapper cannot wrap another wrapper')
-        self = cls(inner, _settings_from_dict(ReEvaluationSettings, state['settings']))
+        self = cls(inner, settings_from_dict(ReEvaluationSettings, state['settings']))
         self.reevaluations = int(state['reevaluations'])
         self._stats = {k: _Stats([float(v) for v in st['x']], int(st['generation']),
                                  int(st['index']), float(st['total']), int(st['count']),
