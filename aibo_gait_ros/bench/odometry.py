@@ -92,19 +92,21 @@ def calibrations(robot: str, gait_stem: str, seeds: tuple[int, ...], seconds: fl
     gait = load_gait(config_dir() / 'gaits' / f'{gait_stem}.yaml')
     trials = calibration_walks(robot, gait, seeds=seeds, seconds=seconds,
                                pose_jitter=pose_jitter)
-    samples = merge_samples(step_samples(t, skip=skip) for t in trials)
+    samples = merge_samples(step_samples(t, odom_source='exact', skip=skip) for t in trials)
     truth = f'simulator ground truth, seeds {" ".join(map(str, seeds))}'
     fwd = dict(samples, measured=samples['executed'])
     rigid = merge_samples(step_samples(t, odom_source='rigid', skip=skip) for t in trials)
     return {
-        'exact_cal': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth),
+        'exact_cal': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
+                                     odom_source='exact'),
         'exact_blend': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
-                                       heading_source='blend'),
-        'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth),
+                                       odom_source='exact', heading_source='blend'),
+        'forward_cal': fit_calibration(fwd, robot=robot, gait=gait_stem, truth=truth,
+                                       odom_source='exact'),
         'rigid_cal': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
                                      odom_source='rigid', cross=True),
         'exact_table': fit_calibration(samples, robot=robot, gait=gait_stem, truth=truth,
-                                       cross=True, table=True),
+                                       odom_source='exact', cross=True, table=True),
         'rigid_table': fit_calibration(rigid, robot=robot, gait=gait_stem, truth=truth,
                                        odom_source='rigid', cross=True, table=True),
         'rigid_walks': calibrate_from_walks(

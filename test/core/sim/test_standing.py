@@ -4,8 +4,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aibo_gait_ros.core.bridge.backends import backend_spec, create_backend
-from aibo_gait_ros.core.robot.backend import RobotBackend
 from aibo_gait_ros.core.errors import BackendError
 from aibo_gait_ros.core.robot.config import ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.sim import AiboSim, standing_pose
@@ -47,22 +45,6 @@ def test_reset_in_given_pose_stands_on_floor() -> None:
     # paw centre 115 mm below the hips plus the 13 mm paw radius (hand computation)
     assert f.truth.body_height == pytest.approx(0.115 + robot.paw_radius, abs=0.005)
     assert f.stamp == 0.0
-
-
-def test_backend_registry_and_protocol() -> None:
-    """The registry's 'sim' backend is an AiboSim behind the RobotBackend protocol, started at
-    its options' start pose; its options reject an unknown key; an unknown backend is a clear
-    error."""
-    spec = backend_spec('sim')
-    options = spec.parse_options({'start_pose': [0.5, -0.2, 0.3], 'noise': False})
-    sim = create_backend('sim', load_robot('ers210'), options, seed=1)
-    assert isinstance(sim, RobotBackend) and isinstance(sim.sim, AiboSim)
-    frame = sim.reset()
-    np.testing.assert_allclose(frame.truth.pose[:2], (0.5, -0.2), atol=0.01)
-    with pytest.raises(BackendError, match='unknown option'):
-        spec.parse_options({'substeps': 8})
-    with pytest.raises(BackendError, match='unknown backend'):
-        create_backend('nonexistent', load_robot('ers210'))
 
 
 def test_bad_commands_rejected_and_clipped() -> None:

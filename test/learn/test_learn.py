@@ -204,7 +204,7 @@ def test_two_robots_under_one_manager(tmp_path, domain_id):
 #: 200-evaluation run's. A change of default learning regenerates it in the same commit
 #: (`aibo-gait learn --max-evaluations 20 --seed 0 --no-final --out-dir DIR`, then copy
 #: DIR/history.csv).
-FIXTURE = Path(__file__).parent / 'fixtures' / 'learn-seed0-20.csv'
+FIXTURE = Path(__file__).resolve().parents[1] / 'fixtures' / 'learn-seed0-20.csv'
 
 
 def test_default_learning_reproduces_the_committed_history(tmp_path, domain_id):
