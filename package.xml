@@ -3,7 +3,7 @@
 <package format="3">
   <name>aibo_gait_ros</name>
   <version>0.1.0</version>
-  <description>Learning fast, smooth, omni-directional walking gaits for legged robots with the robot in the loop (Roefer, RoboCup 2004): walking engine, sensor bridge (MuJoCo-simulated Aibo or a real one), proprioceptive odometry, fitness assessor and evolution manager as ROS 2 nodes.</description>
+  <description>Learning fast, smooth, omni-directional walking gaits for legged robots with the robot in the loop (Roefer, RoboCup 2004): walking engine, sensor bridge (a MuJoCo-simulated Sony Aibo), proprioceptive odometry, fitness assessor and evolution manager as ROS 2 nodes.</description>
   <maintainer email="maintainers@aibo-gait-ros.org">aibo_gait_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,8 +19,17 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
+  <!-- Python libraries (setup.py's install_requires; exact versions for the venv: .ci/constraints.txt).
+       The *-pip keys not in the ROS rosdep database are defined in config/rosdep.yaml. -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-cma-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-import-linter-pip</test_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -213,7 +213,7 @@ setup(
     license='Apache-2.0',
     python_requires='>=3.10',
     packages=find_packages(include=[PACKAGE, f'{PACKAGE}.*']),
-    install_requires=['numpy', 'pyyaml', 'mujoco>=3.1', 'cma', 'rosbags>=0.11', 'matplotlib'],
+    install_requires=['numpy', 'pyyaml', 'mujoco>=3.1', 'cma', 'matplotlib'],
     zip_safe=False,
     cmdclass={'build_interfaces': BuildInterfaces, 'build_py': build_py, 'build': build},
     entry_points={'console_scripts': ['aibo-gait = aibo_gait_ros.cli:main']},

@@ -1,7 +1,7 @@
 """The per-frame topics as CDR bytes: publish pre-serialized messages, read only the fields used.
 
 Measured on this machine kind (one publisher, two subscriber processes, Fast DDS over shared
-memory; docs/NOTES-learn.md, session 6): ``Publisher.publish`` of a JointState object costs
+memory): ``Publisher.publish`` of a JointState object costs
 72–105 µs of CPU, of an Odometry 100–130 µs; the same messages as bytes (``publish`` hands
 ``bytes`` to ``publish_raw``) 15–32 µs. A subscription builds a message object per message:
 68 µs for a JointState, 154 µs for a StepPhase, 227 µs for an Odometry. In the learn graph
@@ -22,7 +22,7 @@ whose length does not change. A new length, or a string of another length before
 a new template (:class:`TemplateCache`).
 
 :class:`CdrReader` reads the fields a callback needs from a raw subscription's bytes and
-returns them as a view with the message's attribute paths (nodes/_common.subscribe_fields).
+returns them as a view with the message's attribute paths (nodes.common.subscribe_fields).
 """
 from __future__ import annotations
 
@@ -31,6 +31,8 @@ import re
 import struct
 from collections import OrderedDict
 from typing import Any, Callable, Hashable, Sequence
+
+from rclpy.serialization import deserialize_message
 
 __all__ = ['CdrError', 'CdrReader', 'CdrTemplate', 'TemplateCache', 'layout']
 
@@ -143,7 +145,6 @@ class CdrTemplate:
     given as a flat sequence of its values, a single value for a scalar) into a copy."""
 
     def __init__(self, msg: Any, fields: Sequence[str]) -> None:
-        from rclpy.serialization import deserialize_message
         data, where = layout(msg)
         try:
             back = deserialize_message(data, type(msg))

@@ -1,20 +1,39 @@
 """Every translation between ROS messages and the core's types lives here.
 
 Node files call these functions and the core; they build no message field by field
-themselves (STYLE.md: py_trees_ros/conversions.py).
+themselves. The readers of the per-frame topics take a message or a raw-subscription view of
+it (``MessageLike``: the same attribute paths, aibo_gait_ros.cdr).
 """
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+import math
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
 
 from aibo_gait_ros.cdr import CdrTemplate, TemplateCache
+from aibo_gait_ros.core.engine.walking import EngineOutput
 from aibo_gait_ros.core.errors import GaitParameterError
-from aibo_gait_ros.core.schema import GaitSchema, GaitSet, load_schema, validate_gait
-from aibo_gait_ros.msg import GaitParameters
+from aibo_gait_ros.core.evolution.manager import ManagerStatus, Report
+from aibo_gait_ros.core.fitness.assessor import FitnessResult
+from aibo_gait_ros.core.odometry.pose import OdomState, extrapolate
+from aibo_gait_ros.core.odometry.steps import PhaseSample, StepResult
+from aibo_gait_ros.core.robot.backend import SensorFrame
+from aibo_gait_ros.core.robot.config import JOINT_NAMES
+from aibo_gait_ros.core.schema import (GaitSchema, GaitSet, gait_from_array, load_schema,
+                                       validate_gait)
+from aibo_gait_ros.msg import (EvolutionStatus, FitnessReport, FootContacts, GaitParameters,
+                               StepOdometry, StepPhase)
+
+#: a message, or a raw-subscription view of its fields (aibo_gait_ros.cdr.CdrReader) with the
+#: same attribute paths: what the readers of the per-frame topics take
+MessageLike = Any
 
 # --- time ------------------------------------------------------------------------------
 
@@ -106,10 +125,7 @@ class FrameMessages:
 
     def __init__(self, *, joint_names: Sequence[str], legs: Sequence[str],
                  frame_id: str = 'base_link', ground_truth: bool = True) -> None:
-        from nav_msgs.msg import Odometry
-        from sensor_msgs.msg import Imu, JointState
 
-        from aibo_gait_ros.msg import FootContacts
         self.ground_truth = ground_truth
         self.js = JointState()
         self.js.name = list(joint_names)
@@ -126,8 +142,7 @@ class FrameMessages:
         self._switch: dict[bool, bytes] = {}
         self._clock: CdrTemplate | None = None
 
-    def fill(self, frame, *, stamp: Time) -> dict:
-        from std_msgs.msg import Bool
+    def fill(self, frame: SensorFrame, *, stamp: Time) -> dict[str, Any]:
         js, fc, imu = self.js, self.fc, self.imu
         js.header.stamp = stamp
         js.position = [float(v) for v in frame.joint_positions]
@@ -153,7 +168,7 @@ class FrameMessages:
             out['ground_truth/odom'] = odo
         return out
 
-    def serialize(self, frame, *, stamp: Time) -> dict[str, bytes]:
+    def serialize(self, frame: SensorFrame, *, stamp: Time) -> dict[str, bytes]:
         """:meth:`fill`'s messages as CDR bytes (aibo_gait_ros.cdr: a third of the CPU of
         publishing the objects); the templates are made from the first frame's messages and
         again whenever the number of joints or paws changes."""
@@ -178,12 +193,10 @@ class FrameMessages:
     def clock(self, stamp: Time) -> bytes:
         """rosgraph_msgs/Clock at ``stamp`` as CDR bytes (the bridge's ``clock`` topic)."""
         if self._clock is None:
-            from rosgraph_msgs.msg import Clock
             self._clock = CdrTemplate(Clock(), ('clock',))
         return self._clock.pack((stamp.sec, stamp.nanosec))
 
     def _build_templates(self) -> None:
-        from std_msgs.msg import Bool
         self._switch = {v: CdrTemplate(Bool(data=v), ()).pack() for v in (False, True)}
         self._templates = {
             'joint_states': CdrTemplate(self.js, ('header.stamp', 'position')),
@@ -193,8 +206,9 @@ class FrameMessages:
                                                         'twist.twist'))}
 
 
-def frame_to_msgs(frame, *, stamp: Time, joint_names: Sequence[str], legs: Sequence[str],
-                  frame_id: str = 'base_link', ground_truth: bool = True) -> dict:
+def frame_to_msgs(frame: SensorFrame, *, stamp: Time, joint_names: Sequence[str],
+                  legs: Sequence[str], frame_id: str = 'base_link',
+                  ground_truth: bool = True) -> dict[str, Any]:
     """A backend SensorFrame as the bridge's messages: joint_states, foot_contacts, imu,
     back_switch, and ground_truth/odom when asked for and the frame carries ground truth
     (new message objects; the bridge refills one :class:`FrameMessages`)."""
@@ -203,9 +217,8 @@ def frame_to_msgs(frame, *, stamp: Time, joint_names: Sequence[str], legs: Seque
 
 
 def joint_command_msg(positions: Sequence[float], joint_names: Sequence[str], *,
-                      stamp: Time):
+                      stamp: Time) -> JointState:
     """12 joint targets (rad) as a sensor_msgs/JointState command."""
-    from sensor_msgs.msg import JointState
     js = JointState()
     js.header.stamp = stamp
     js.name = list(joint_names)
@@ -213,10 +226,9 @@ def joint_command_msg(positions: Sequence[float], joint_names: Sequence[str], *,
     return js
 
 
-def step_phase_msg(out, *, stamp: Time):
+def step_phase_msg(out: EngineOutput, *, stamp: Time) -> StepPhase:
     """An engine output (core.engine.EngineOutput, or anything with its step fields: gait_id,
     step_index, phase, step_start, requested, executed) as a StepPhase message."""
-    from aibo_gait_ros.msg import StepPhase
     m = StepPhase()
     m.header.stamp = stamp
     m.gait_id = out.gait_id
@@ -249,11 +261,10 @@ class EngineMessages:
 
     @staticmethod
     def _phase_template(gait_id: str) -> CdrTemplate:
-        from aibo_gait_ros.msg import StepPhase
         return CdrTemplate(StepPhase(gait_id=gait_id), ('header.stamp', 'step_index', 'phase',
                                                         'step_start', 'requested', 'executed'))
 
-    def phase(self, out, *, stamp: Time) -> bytes:
+    def phase(self, out: EngineOutput, *, stamp: Time) -> bytes:
         r, e = out.requested, out.executed
         return self._phase.get(out.gait_id).pack(
             (stamp.sec, stamp.nanosec), int(out.step_index) & 0xFFFFFFFF, float(out.phase),
@@ -267,7 +278,7 @@ class InputMessageError(ValueError):
     """A sensor message that cannot be used (wrong lengths, unknown names, NaN); says why."""
 
 
-#: the fields each reader of a per-frame topic takes (nodes/_common.subscribe_fields): what
+#: the fields each reader of a per-frame topic takes (nodes.common.subscribe_fields): what
 #: the conversion below it reads
 JOINT_STATE_FIELDS = ('header.stamp', 'name', 'position')
 FOOT_CONTACTS_FIELDS = ('header.stamp', 'names', 'contact')
@@ -277,13 +288,12 @@ IMU_FIELDS = ('header.stamp', 'linear_acceleration')
 STAMP_FIELDS = ('header.stamp',)
 
 
-def joint_state_to_angles(msg, needed: Sequence[str]) -> dict[str, float]:
+def joint_state_to_angles(msg: MessageLike, needed: Sequence[str]) -> dict[str, float]:
     """The angles (rad) of the joints ``needed`` from a sensor_msgs/JointState.
 
     Raises InputMessageError naming the problem: name/position arrays of unequal length,
     duplicate names, a needed joint missing, or a needed angle NaN/inf.
     """
-    import math
     names, pos = list(msg.name), list(msg.position)
     if len(names) != len(pos):
         raise InputMessageError(f'joint_states: {len(names)} names but {len(pos)} positions')
@@ -293,7 +303,6 @@ def joint_state_to_angles(msg, needed: Sequence[str]) -> dict[str, float]:
     index = {n: i for i, n in enumerate(names)}
     missing = [n for n in needed if n not in index]
     if missing:
-        from aibo_gait_ros.core.robot.config import JOINT_NAMES
         unknown = sorted(set(names) - set(JOINT_NAMES))
         extra = f' (unknown names: {", ".join(unknown[:4])})' if unknown else ''
         raise InputMessageError(f'joint_states: joint(s) {", ".join(missing)} missing{extra}')
@@ -304,7 +313,7 @@ def joint_state_to_angles(msg, needed: Sequence[str]) -> dict[str, float]:
     return out
 
 
-def foot_contacts_to_bools(msg, legs: Sequence[str]) -> tuple[bool, ...]:
+def foot_contacts_to_bools(msg: MessageLike, legs: Sequence[str]) -> tuple[bool, ...]:
     """The paw switches of ``legs`` (in that order) from an aibo_gait_ros/FootContacts."""
     names, contact = list(msg.names), list(msg.contact)
     if len(names) != len(contact):
@@ -317,18 +326,16 @@ def foot_contacts_to_bools(msg, legs: Sequence[str]) -> tuple[bool, ...]:
     return tuple(bool(contact[index[leg]]) for leg in legs)
 
 
-def step_phase_to_sample(msg):
+def step_phase_to_sample(msg: MessageLike) -> PhaseSample:
     """An aibo_gait_ros/StepPhase as a core.odometry.PhaseSample (stamp = header.stamp)."""
-    from aibo_gait_ros.core.odometry.steps import PhaseSample
     return PhaseSample(stamp=stamp_to_float(msg.header.stamp), gait_id=msg.gait_id,
                        step_index=int(msg.step_index), phase=float(msg.phase),
                        step_start=bool(msg.step_start), requested=twist_to_array(msg.requested),
                        executed=twist_to_array(msg.executed))
 
 
-def step_result_to_msg(step):
+def step_result_to_msg(step: StepResult) -> StepOdometry:
     """A core.odometry.StepResult as StepOdometry; header.stamp = the step's end."""
-    from aibo_gait_ros.msg import StepOdometry
     m = StepOdometry()
     m.header.stamp = float_to_stamp(step.end)
     m.gait_id = step.gait_id
@@ -347,9 +354,8 @@ def step_result_to_msg(step):
     return m
 
 
-def msg_to_step_result(msg):
+def msg_to_step_result(msg: StepOdometry) -> StepResult:
     """A StepOdometry as a core.odometry.StepResult (start = stamp − duration)."""
-    from aibo_gait_ros.core.odometry.steps import StepResult
     end = stamp_to_float(msg.header.stamp)
     duration = float(msg.duration)
     return StepResult(gait_id=msg.gait_id, step_index=int(msg.step_index), start=end - duration,
@@ -364,7 +370,7 @@ def msg_to_step_result(msg):
                       contact_fraction=np.array(msg.contact_fraction, dtype=float))
 
 
-def odom_state_to_msg(state, *, stamp: float | None = None, frame_id: str = 'odom',
+def odom_state_to_msg(state: OdomState, *, stamp: float | None = None, frame_id: str = 'odom',
                       child_frame_id: str = 'base_link'):
     """A core.odometry.OdomState as nav_msgs/Odometry (REP-105: pose in ``frame_id``, twist in
     ``child_frame_id``; planar, so z, roll and pitch carry a variance of 1e6).
@@ -372,11 +378,8 @@ def odom_state_to_msg(state, *, stamp: float | None = None, frame_id: str = 'odo
     ``stamp`` (s) extrapolates the pose from the state's stamp with its twist (dead reckoning
     between steps); None publishes the state as it is.
     """
-    import math
 
-    from nav_msgs.msg import Odometry
 
-    from aibo_gait_ros.core.odometry.pose import extrapolate
     pose, cov = (state.pose, state.pose_covariance_6x6()) if stamp is None else (
         extrapolate(state, stamp), state.pose_covariance_6x6())
     t = state.stamp if stamp is None else stamp
@@ -393,7 +396,7 @@ def odom_state_to_msg(state, *, stamp: float | None = None, frame_id: str = 'odo
     return m
 
 
-def imu_to_acceleration(msg) -> tuple[float, np.ndarray]:
+def imu_to_acceleration(msg: MessageLike) -> tuple[float, np.ndarray]:
     """(stamp s, linear_acceleration (3,) m/s²) of a sensor_msgs/Imu; InputMessageError if NaN."""
     a = np.array([msg.linear_acceleration.x, msg.linear_acceleration.y,
                   msg.linear_acceleration.z], dtype=float)
@@ -402,11 +405,9 @@ def imu_to_acceleration(msg) -> tuple[float, np.ndarray]:
     return stamp_to_float(msg.header.stamp), a
 
 
-def fitness_result_to_msg(result):
+def fitness_result_to_msg(result: FitnessResult) -> FitnessReport:
     """A core.fitness.FitnessResult as FitnessReport; header.stamp = result.stamp."""
-    import math
 
-    from aibo_gait_ros.msg import FitnessReport
     m = FitnessReport()
     m.header.stamp = float_to_stamp(result.stamp if math.isfinite(result.stamp) else 0.0)
     m.gait_id = result.gait_id
@@ -424,9 +425,9 @@ def fitness_result_to_msg(result):
 
 # --- evolution manager ---------------------------------------------------------------------
 
-def msg_to_report(msg):
-    """A FitnessReport as a core.evolution.manager.Report (values as they are: the manager judges them)."""
-    from aibo_gait_ros.core.evolution.manager import Report
+def msg_to_report(msg: FitnessReport) -> Report:
+    """A FitnessReport as a core.evolution.manager.Report (values as they are: the manager
+    judges them)."""
     m, r = twist_to_array(msg.measured_mean), twist_to_array(msg.requested_mean)
     return Report(gait_id=msg.gait_id, fitness=float(msg.fitness), valid=bool(msg.valid),
                   status=msg.status, error=float(msg.error), vibration=float(msg.vibration),
@@ -439,18 +440,16 @@ def msg_to_report(msg):
 def genes_to_gait_msg(genes: Sequence[float], gait_id: str, schema: GaitSchema | None = None, *,
                       stamp: Time | None = None) -> GaitParameters:
     """Genes in schema order as a GaitParameters message (validated against the schema)."""
-    from aibo_gait_ros.core.schema import gait_from_array
     schema = schema or load_schema()
     return gait_to_msg(gait_from_array(np.asarray(genes, dtype=float), gait_id, schema), schema,
                        stamp=stamp)
 
 
-def status_to_msg(status, schema: GaitSchema | None = None, *, stamp: Time | None = None):
-    """A core.evolution.manager.ManagerStatus as EvolutionStatus (best empty before the first evaluation;
-    population_fitness in batch order, NaN where not told yet)."""
-    import math
+def status_to_msg(status: ManagerStatus, schema: GaitSchema | None = None, *,
+                  stamp: Time | None = None) -> EvolutionStatus:
+    """A core.evolution.manager.ManagerStatus as EvolutionStatus (best empty before the first
+    evaluation; population_fitness in batch order, NaN where not told yet)."""
 
-    from aibo_gait_ros.msg import EvolutionStatus
     schema = schema or load_schema()
     m = EvolutionStatus()
     if stamp is not None:
@@ -466,6 +465,6 @@ def status_to_msg(status, schema: GaitSchema | None = None, *, stamp: Time | Non
     return m
 
 
-def phase_sample_to_msg(sample):
+def phase_sample_to_msg(sample: PhaseSample) -> StepPhase:
     """A core.odometry.PhaseSample as StepPhase (the inverse of step_phase_to_sample)."""
     return step_phase_msg(sample, stamp=float_to_stamp(sample.stamp))

@@ -1,4 +1,4 @@
-"""Both install paths give the tree `ros2 run` expects (issue 2, item 2).
+"""Both install paths give the tree `ros2 run` expects.
 
 `ros2 run aibo_gait_ros <exe>` finds the package's prefix in the ament index
 (AMENT_PREFIX_PATH entries holding share/ament_index/resource_index/packages/<pkg>), then
@@ -141,3 +141,23 @@ def test_colcon_executable_runs_from_the_workspace(colcon_install, ros, start_no
                             'import aibo_gait_ros.msg as m; print(m.__file__)'],
                            env=env, capture_output=True, text=True, check=True, cwd='/')
     assert where.stdout.startswith(str(colcon_install))
+
+
+def test_package_xml_names_every_python_dependency_by_its_rosdep_key():
+    """A colcon + rosdep user gets the Python libraries: each of setup.py's install_requires
+    has an exec_depend in package.xml, and every pip-only key there is defined in
+    config/rosdep.yaml (the keys the ROS rosdep database lacks)."""
+    import re
+    import xml.etree.ElementTree as ET
+    root = ET.parse(SOURCE / 'package.xml').getroot()
+    deps = {e.text for e in root if e.tag in ('exec_depend', 'depend', 'test_depend')}
+    setup = (SOURCE / 'setup.py').read_text()
+    requires = re.search(r'install_requires=\[([^\]]*)\]', setup).group(1)
+    names = [re.split(r'[<>=]', n.strip(" '"))[0] for n in requires.split(',') if n.strip()]
+    keys = {'numpy': 'python3-numpy', 'pyyaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
+            'mujoco': 'python3-mujoco-pip', 'cma': 'python3-cma-pip'}
+    assert sorted(names) == sorted(keys)
+    assert {keys[n] for n in names} <= deps
+    import yaml
+    local = yaml.safe_load((SOURCE / 'config' / 'rosdep.yaml').read_text())
+    assert {d for d in deps if d.endswith('-pip')} <= set(local)

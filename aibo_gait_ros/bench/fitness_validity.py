@@ -1,4 +1,4 @@
-"""Benchmark: does the proprioceptive fitness rank gaits as ground truth does? (issue 6)
+"""Benchmark: does the proprioceptive fitness rank gaits as ground truth does?
 
 ``n`` random perturbations of a starting gait (the robot's own, core.paths.default_gait: the
 ERS-7's ``config/gaits/ers7_initial.yaml`` by default; ``-o robot=ers210`` walks the paper's

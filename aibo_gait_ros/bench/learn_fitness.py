@@ -13,10 +13,7 @@ and seed:
 
 The best individual by fitness and the start gait are each re-walked on 3 fresh seeds; the
 result is the best's true speed over the start's, and the ratio of each variant's mean to the
-baseline's mean. Session 6 (swing_forearm then: the window's x mean with the forearms', the
-fitness scaled by exp(−β(x_swing − x_forearm)/2)), 200 evaluations, seeds 0–7: swing mean
-1.203, swing_forearm 1.245; about 3.5 min a run. Session 7, the choice as wired: seeds 0–7
-mean 1.239, every seed ≥ 1.2× (docs/BENCHMARKS.md).
+baseline's mean; about 3.5 min a run. The figures: docs/benchmarks.md.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Benchmark: proprioceptive odometry against the simulator's ground truth (issue 5).
+"""Benchmark: proprioceptive odometry against the simulator's ground truth.
 
 For each run (robot, gait, request, carpet friction) the robot walks ``seconds`` on the
 simulator (field protocol off); the steps after the first ``skip`` s are integrated by four
@@ -30,7 +30,7 @@ the same fitted as a team calibrates a real robot, from each walk's end pose alo
 (core.odometry.calibration.calibrate_from_walks, no per-step truth). The slippery runs use
 the normal carpet's calibration (a team calibrates on its carpet, then the carpet changes).
 
-Goals (issue 5): ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better than
+Goals: ≤ 5 % straight, ≤ 10 % sideways, heading < 10 % turning, and better than
 forward odometry on the slippery carpet. Each run states them twice: ``goal_met`` for the
 uncalibrated exact variant (what ``odom`` publishes without a calibration file) and
 ``goal_met_calibrated`` for :data:`CALIBRATED_DEFAULT`, what ``odom`` publishes with the file

@@ -1,6 +1,6 @@
 """Benchmark of the optimizers on the noisy 26-D test function, against random search.
 
-The problem is the one of ``test/core/test_optimizers.py`` and docs/NOTES-evolution.md: 26 genes
+The problem is the one of ``test/core/test_optimizers.py`` and docs/learning.md: 26 genes
 whose scales s_i span 2.5 decades (10^-1 ... 10^1.5, mixed units like a gait schema), bounds
 ±5 s_i, mutation radius 0.5 s_i, seed z = x/s = 1 (f0 = 26); objective pycma's sphere in z with
 pycma's multiplicative noise model f·exp(noise·N(0,1)) (as ``cma.ff.noisysphere``, drawn from an

@@ -39,7 +39,7 @@ def ensure_local_dds(env: dict[str, str] | None = None) -> dict[str, str]:
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     # UDP on loopback instead of Fast DDS's shared memory: the learn graph ran at 1.90x / 2.13x
     # real time against 1.45x / 1.82x, alternated, with 14 % less CPU per sim second
-    # (docs/NOTES-learn.md, session 7), and a process restarted after kill -9 cannot be left
+    # (docs/benchmarks.md), and a process restarted after kill -9 cannot be left
     # matched but deaf on a stale shared-memory port (eProsima/Fast-DDS #5053).
     env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     if 'ROS_DOMAIN_ID' not in env:
@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def print_json(obj: object) -> None:
-    """One JSON object on stdout (the ``--json`` contract of DESIGN.md §5)."""
+    """One JSON object on stdout (the ``--json`` contract of docs/design.md)."""
     print(json.dumps(obj, sort_keys=True))
 
 

@@ -2,7 +2,7 @@
 
 Walks one gait on the simulator, without ROS, and prints one JSON object: fitness, error,
 vibration, fell, steps, and speed_ground_truth / speed_odometry / requested as
-{"x": m/s, "y": m/s, "theta": rad/s} (DESIGN.md §5).
+{"x": m/s, "y": m/s, "theta": rad/s} (docs/design.md).
 """
 from __future__ import annotations
 

@@ -14,10 +14,6 @@ class RobotConfigError(AiboGaitError, ValueError):
     """A robot description in config/robots/ is missing or inconsistent."""
 
 
-class BagError(AiboGaitError):
-    """A rosbag2 recording cannot be read or written."""
-
-
 class OptimizerError(AiboGaitError, ValueError):
     """An optimizer was given inconsistent settings, bounds, fitness values or state."""
 

@@ -3,7 +3,7 @@
 A scenario maps time since start (s, node clock) to a request (x m/s, y m/s, theta rad/s)
 in the body frame. Pluggable: a ``Protocol`` plus the ``SCENARIOS`` registry.
 
-"As fast as possible" asks more than any gait can do (DESIGN.md §2: 0.6 m/s for the
+"As fast as possible" asks more than any gait can do (docs/design.md: 0.6 m/s for the
 ERS-7, 0.45 m/s for the ERS-210, above the paper's 400 / 311 mm/s), so that the fitness's
 motion error is the shortfall and rewards speed.
 """
@@ -16,7 +16,7 @@ import numpy as np
 
 from aibo_gait_ros.core.errors import AiboGaitError
 
-AS_FAST_AS_POSSIBLE = {'ers7': 0.6, 'ers210': 0.45}   # m/s, DESIGN.md §2
+AS_FAST_AS_POSSIBLE = {'ers7': 0.6, 'ers210': 0.45}   # m/s, docs/design.md
 
 
 class ScenarioError(AiboGaitError, ValueError):
@@ -78,5 +78,5 @@ def make_scenario(name: str, *, robot: str = 'ers7', speed: float | None = None,
 
 
 def as_fast_as_possible(robot_name: str) -> tuple[float, float, float]:
-    """DESIGN.md §2: 0.6 m/s (ERS-7), 0.45 m/s (ERS-210) forward."""
+    """docs/design.md: 0.6 m/s (ERS-7), 0.45 m/s (ERS-210) forward."""
     return (0.6 if robot_name == 'ers7' else 0.45, 0.0, 0.0)

@@ -184,7 +184,7 @@ def load_gait(path: str | Path, schema: GaitSchema | None = None) -> GaitSet:
     """Load and validate a gait YAML file (the format :func:`save_gait` writes).
 
     The file holds ``parameters: {name: value}``, optionally ``gait_id`` and ``robot``;
-    the gait id defaults to the file's stem (DESIGN.md §2: "a gait loaded from a file
+    the gait id defaults to the file's stem (docs/design.md: "a gait loaded from a file
     reports the file's stem").
     """
     p = Path(path)

@@ -107,8 +107,8 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}
                if accelerated else {}),
             # the gait's clock starts when the bridge restarts the robot, not when the bridge
-            # received the first answer (a command in flight for 0.17 s had let the engine
-            # step 11 free-run frames ahead: the first window 88 ms late, test_learn)
+            # receives the first answer (a command in flight for 0.17 s would let the engine
+            # step 11 free-run frames ahead: the first window 88 ms late)
             **({'start_time': START_TIME} if accelerated else {}),
         }))
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame

@@ -79,7 +79,7 @@ class LearnMonitor:
         self.robots = [_Robot(ns, self._write) for ns in namespaces]
         q = reliable_qos(250)
         for r in self.robots:
-            # two messages a frame: read only the fields used (nodes/_common.subscribe_fields)
+            # two messages a frame: read only the fields used (nodes.common.subscribe_fields)
             subscribe_fields(self.node, StepPhase, _topic(r.ns, 'step_phase'), r.on_phase, q,
                              ('header.stamp', 'gait_id'))
             subscribe_fields(self.node, Odometry, _topic(r.ns, 'ground_truth/odom'),

@@ -71,10 +71,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         pass
     except RCLError:
         # Ctrl-C shuts the context down from rclpy's signal handler; a SingleThreadedExecutor
-        # between two waits then fails to build its next wait set ("the given context is not
-        # valid", seen once in the suite): that is the shutdown, not an error. Likewise a
-        # publish in the node's constructor after the Ctrl-C (the evolution manager's first
-        # status, seen once in the suite: "publisher's context is invalid"; node still None)
+        # between two waits may then fail to build its next wait set ("the given context is
+        # not valid"): that is the shutdown, not an error. Likewise a publish in the node's
+        # constructor after the Ctrl-C (the evolution manager's first status: "publisher's
+        # context is invalid"; node still None)
         if rclpy.ok():
             raise
     except (AiboGaitError, ParameterException) as exc:

@@ -46,9 +46,9 @@ class StartGate:
     one-line reason and exit code 3 (:func:`run_node`), so that a supervisor starts it anew.
     Why: Fast DDS's shared-memory transport sometimes never delivers to a subscriber
     restarted after its predecessor was killed with SIGKILL (eProsima/Fast-DDS #5053, #2811,
-    open upstream). Seen once in the suite: a fitness assessor restarted by ``aibo-gait
-    learn`` waited 345 s for an imu sample while the bridge published 64 480 frames. A new
-    process, a new participant, is the way out.
+    open upstream): a fitness assessor restarted by ``aibo-gait learn`` can wait minutes for
+    an imu sample while the bridge publishes tens of thousands of frames. A new process, a
+    new participant, is the way out.
     """
 
     def __init__(self, node: Node, conditions: dict[str, Callable[[], bool]],

@@ -4,7 +4,7 @@
 # simulated ERS-7 with the walking engine of aibo_gait_ros/core/engine.py: step size 76 -> 100 mm
 # (the ERS-7 is stronger; with 0.64 s steps the simulated ERS-7 walked 0.17 m/s at 76 mm,
 # 0.195 m/s at 100 mm; shorter 0.52 s steps or higher hind steps were not faster, see
-# docs/NOTES-engine.md). Everything else is Table 1's initial set. Units: config/gait_parameters.yaml.
+# docs/engine.md). Everything else is Table 1's initial set. Units: config/gait_parameters.yaml.
 # The three omni-directional parameters are neutral defaults.
 gait_id: ers7_initial
 robot: ers7

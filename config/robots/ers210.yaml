@@ -106,7 +106,7 @@ sensors:
   # above the 62.5 Hz Nyquist frequency, and the plastic trunk and servo gear backlash damp
   # impacts before they reach it. 30 ms (5.3 Hz cutoff) keeps the step frequency (1.5-3 Hz)
   # and its first harmonics, which is what eq. (14) is meant to see. Measured effect in
-  # docs/NOTES-sim.md (vibration 9-12 -> 4-7 m/s²).
+  # docs/simulator.md (vibration 9-12 -> 4-7 m/s²).
   accel_time_constant: 0.03   # s
   accel_range: 19.6          # m/s², clipped like the real ±2 g sensor
   back_switch: true          # the ERS-210's back touch sensor, modelled as a switch
@@ -120,14 +120,14 @@ contact:
   # forearms braked the robot and the hind paws slid backwards against them (ERS-7 start gait:
   # hind paw slip 0.21 m/s, swing odometry 0.159 of a true 0.273 m/s; step 130/0.52 s: odometry
   # 0.111 of a true 0.409). With 0.4: slip 0.15, odometry 0.271 of 0.286, fast gait 0.243 of
-  # 0.407 (docs/NOTES-sim.md, "Hind paw slip").
+  # 0.407 (docs/simulator.md, "Hind paw slip").
   shell_friction: 0.4
   # Soft contact, time constant 10 ms, damping ratio 1 (carpet pile gives a few mm) [EST; 20 ms
-  # lowered vibration only 0.5 m/s² and weakened the scripted backward trot, docs/NOTES-sim.md].
+  # lowered vibration only 0.5 m/s² and weakened the scripted backward trot, docs/simulator.md].
   solref: [0.01, 1.0]
   solimp: [0.9, 0.95, 0.001]
 
 faults:
-  # The overload power-off is an ERS-7 behaviour (issue 3); off for the ERS-210 (null).
+  # The overload power-off is an ERS-7 behaviour; off for the ERS-210 (null).
   overload_time: null
   power_off_time: 5.0

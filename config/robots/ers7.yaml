@@ -66,7 +66,7 @@ mass:
   # of mass 40 mm down the lower leg. Sum 1.628 kg; the 22 g to Sony's 1.65 kg go to the trunk
   # (0.835). Before (an [EST] split 0.95 / 0.20 / 0.02 /
   # 0.08 / 0.04): fitness-validity Spearman 0.59 / 0.74 / 0.53 on 60 perturbations at seeds
-  # 0 / 1 / 2, with this split 0.78 / 0.73 / 0.55 (docs/NOTES-sim.md, "Mass split").
+  # 0 / 1 / 2, with this split 0.78 / 0.73 / 0.55 (docs/simulator.md, "Mass split").
   trunk: 0.835
   head: 0.225
   tail: 0.006
@@ -111,7 +111,7 @@ sensors:
   # above the 62.5 Hz Nyquist frequency, and the plastic trunk and servo gear backlash damp
   # impacts before they reach it. 30 ms (5.3 Hz cutoff) keeps the step frequency (1.5-3 Hz)
   # and its first harmonics, which is what eq. (14) is meant to see. Measured effect in
-  # docs/NOTES-sim.md (vibration 9-12 -> 4-7 m/s²).
+  # docs/simulator.md (vibration 9-12 -> 4-7 m/s²).
   accel_time_constant: 0.03   # s
   accel_range: 19.6          # m/s², clipped like the real ±2 g sensor
   back_switch: true          # the ERS-7 has back touch sensors; modelled as a switch
@@ -125,10 +125,10 @@ contact:
   # forearms braked the robot and the hind paws slid backwards against them (ERS-7 start gait:
   # hind paw slip 0.21 m/s, swing odometry 0.159 of a true 0.273 m/s; step 130/0.52 s: odometry
   # 0.111 of a true 0.409). With 0.4: slip 0.15, odometry 0.271 of 0.286, fast gait 0.243 of
-  # 0.407 (docs/NOTES-sim.md, "Hind paw slip").
+  # 0.407 (docs/simulator.md, "Hind paw slip").
   shell_friction: 0.4
   # Soft contact, time constant 10 ms, damping ratio 1 (carpet pile gives a few mm) [EST; 20 ms
-  # lowered vibration only 0.5 m/s² and weakened the scripted backward trot, docs/NOTES-sim.md].
+  # lowered vibration only 0.5 m/s² and weakened the scripted backward trot, docs/simulator.md].
   solref: [0.01, 1.0]
   solimp: [0.9, 0.95, 0.001]
 

@@ -39,7 +39,7 @@ def test_evaluate_prints_one_json_object_with_the_design_fields():
         assert k in d, k
     for k in ('speed_ground_truth', 'speed_odometry', 'requested'):
         assert set(d[k]) == {'x', 'y', 'theta'}, k
-    assert d['requested']['x'] == 0.45            # DESIGN.md §2
+    assert d['requested']['x'] == 0.45            # docs/design.md
     assert d['fell'] is False and d['speed_ground_truth']['x'] > 0.1
 
 

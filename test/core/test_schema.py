@@ -1,4 +1,4 @@
-"""The gait-parameter schema and the Table 1 gait files (issue 2, item 3)."""
+"""The gait-parameter schema and the Table 1 gait files."""
 from __future__ import annotations
 
 import math

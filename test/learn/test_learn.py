@@ -19,7 +19,7 @@ SMALL = ['--max-evaluations', '4', '--population-size', '4', '--seed', '5']
 # field and is picked up at the other end during the third individual (seed 5: pressed at
 # 23.94 s, released at 26.84 s of sim time), so its assessment is interrupted and restarted.
 # Pause and release take effect at the stamp of the back-switch edge, not when the service
-# call arrives (docs/NOTES-learn.md, "Known race").
+# call arrives (docs/learning.md, "Known race").
 DETERMINISTIC = [*SMALL, '--field-protocol']
 
 

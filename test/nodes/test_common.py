@@ -51,7 +51,7 @@ sys.exit(run_node(Cut))
 
 def test_ctrl_c_inside_a_constructor_is_a_clean_shutdown(domain_id, tmp_path):
     """A node whose constructor publishes after Ctrl-C shut the context down (the evolution
-    manager's first status, once in the suite: "publisher's context is invalid") exits 0
+    manager's first status: "publisher's context is invalid") exits 0
     without a traceback: run_node takes the RCLError of a shut context for the shutdown."""
     import subprocess
     import sys

@@ -1,4 +1,4 @@
-"""The evolution_manager node over real DDS, with scripted assessors (issue 7).
+"""The evolution_manager node over real DDS, with scripted assessors.
 
 The scripted assessor is this test's own rclpy node: per robot namespace it subscribes
 ``gait_parameters`` (reliable, transient local, as the walking engine does) and publishes

@@ -310,7 +310,7 @@ def test_too_slow_stretch_lengthens_the_window_by_exactly_its_duration(ros, star
     assert d.reports[0].assessed_seconds == pytest.approx(3.0, abs=1e-6)
 
 
-# The field protocol's pickup across a window end (issues 6 and 8, the pause race). The bridge
+# The field protocol's pickup across a window end (the pause race). The bridge
 # publishes the stamped edge, then calls ~/pause and holds sim time until it is answered; the
 # step_phase / imu / step_odometry data stamped up to the edge may reach the assessor before or
 # after the call. A press at or after a window's end keeps its report; one a frame earlier drops

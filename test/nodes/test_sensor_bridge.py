@@ -15,7 +15,7 @@ from aibo_gait_ros.conversions import time_to_ns
 from aibo_gait_ros.core.robot.config import JOINT_NAMES, load_robot
 from aibo_gait_ros.core.sim import standing_pose
 
-NS_PER_FRAME = 8_000_000     # DESIGN.md §2: one frame every 8 ms of sim time
+NS_PER_FRAME = 8_000_000     # docs/design.md: one frame every 8 ms of sim time
 
 
 class Answerer:

@@ -4,8 +4,8 @@ The walking engine with ``wait_for_readers`` (node names) answers no frame until
 read its ``step_phase`` and its writer has matched them; the odometry estimator and the fitness
 assessor with ``wait_for_readers`` subscribe to ``step_phase`` only once their other inputs
 have delivered and the named nodes read their own output. So the engine's first answer — the start of sim time in
-the learn graph — proves every link of the graph is up (session 3 lost a first-window step
-result to a late-matched ``step_odometry`` link).
+the learn graph — proves every link of the graph is up (without it a first-window step result
+can be lost to a late-matched ``step_odometry`` link).
 """
 from __future__ import annotations
 

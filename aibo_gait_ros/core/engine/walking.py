@@ -7,8 +7,8 @@ forward kinematics and the MuJoCo model use). The 26 parameters of
 ``config/gait_parameters.yaml`` are the GermanTeam engine's (Röfer 2004, section 4 and Table 1);
 this module documents, next to the code that uses it, what each one does here.
 
-Reading of Table 1 (the engine's choices where DESIGN.md §3 leaves room; checked on the simulator,
-see docs/NOTES-engine.md):
+Reading of Table 1 (the engine's choices where docs/design.md leaves room; checked on the simulator,
+see docs/engine.md):
 
 * **Walking frame.** Loci live in a ground-aligned frame W: origin at the body centre, z up
   (vertical), x forward along the floor. The body is pitched nose-down against W by the body
@@ -27,7 +27,7 @@ see docs/NOTES-engine.md):
 * **x offsets** are the forward distance of a locus centre from its own shoulder / hip joint,
   measured in W — rUNSWift PWalk's reading ("ffo: distance from shoulder ground to the home
   position of the front paws", 55–59 mm, next to Table 1's 55.88; "bfo" −50…−55 from the hip).
-  (From the body centre, as DESIGN.md §3 suggests, the front paw would sit 9 mm behind the
+  (From the body centre, as docs/design.md suggests, the front paw would sit 9 mm behind the
   shoulder at 77 mm depth: the elbow then sits far back and the forearm would need the knee
   beyond its 122° limit to lie on the floor.) :data:`X_OFFSET_ORIGIN` switches the reading.
 * **y offsets** are the lateral distance of the locus centre from the body centre line (both
@@ -63,7 +63,7 @@ see docs/NOTES-engine.md):
   front leg's ends (with Table 1's best set, rear ground 0.34 against front 0.64, the hind foot
   touches down 0.30 of a cycle after the front knee; start-aligned, the rear would hang with no
   hind foot down right after the front touchdown and the robot rolls onto its swinging hind
-  foot — measured 0.15 vs 0.28 m/s, docs/NOTES-engine.md). The hind legs' cycle is further
+  foot — measured 0.15 vs 0.28 m/s, docs/engine.md). The hind legs' cycle is further
   delayed against the front legs' by ``rear_phase_shift`` (fraction of a step). Step phase 0 is
   the touchdown of ``lf``.
 * **body shift**: the body sways against the feet, synchronous to the step: along x by
@@ -71,7 +71,7 @@ see docs/NOTES-engine.md):
   alike), along y by ``body_shift_y_ratio`` × 10 mm once per step (towards one diagonal pair,
   then the other), both delayed by ``body_shift_phase_offset`` (fraction of a step).
 
-Motion overlay (DESIGN.md eqs. 2–5): a stance foot at (p_x, p_y) (its locus centre in W) must
+Motion overlay (docs/design.md, eqs. 2–5): a stance foot at (p_x, p_y) (its locus centre in W) must
 move relative to the body by ``(−x_r + θ_r·p_y, −y_r − θ_r·p_x)`` to stay on the floor while the
 body moves at (x_r, y_r, θ_r); for the hind feet with p_x = −r, p_y = ±r this is exactly
 eqs. (2)–(5), for the front feet their counterpart with p_x = +r. The stroke of a leg during its
@@ -100,7 +100,7 @@ __all__ = [
 ]
 
 #: where the (front, rear) x offsets are measured from: ``'joint'`` (the leg's own shoulder/hip)
-#: or ``'centre'`` (the body centre, DESIGN.md §3's reading). See the module docstring.
+#: or ``'centre'`` (the body centre, docs/design.md's reading). See the module docstring.
 X_OFFSET_ORIGIN: tuple[str, str] = ('joint', 'joint')
 #: what the front legs stand on: ``'forearm'`` (the cowling / elbow below the paw locus sets the
 #: body pitch, see :class:`GaitGeometry`) or ``'paw'`` (the paw locus' floor, Table 1 taken literally)
@@ -184,7 +184,7 @@ def request_limits(values: Mapping[str, float]) -> tuple[float, float, float]:
 
 
 def kinematic_top_speed(gait: GaitSet | Mapping[str, float]) -> float:
-    """Forward speed (m/s) the locus gives without slip at the largest stroke (DESIGN.md §3).
+    """Forward speed (m/s) the locus gives without slip at the largest stroke (docs/design.md).
 
     ``step_size / (duration · ground)``, with the ground phase of the leg whose stroke is the
     largest (hind ground phases count × the x speed ratio).

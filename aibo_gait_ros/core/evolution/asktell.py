@@ -27,7 +27,7 @@ an individual after a failed attempt:
   holds the whole dynamic state, the random generator's ``bit_generator.state`` included;
   ``<Class>.from_state(state)`` restores an optimizer that continues bit-identically.
 
-Keys. A member's key is ``g<generation>/i<index>`` (DESIGN.md's gait-id middle part; the manager
+Keys. A member's key is ``g<generation>/i<index>`` (docs/design.md's gait-id middle part; the manager
 appends ``/a<attempt>``). Keys never repeat within a run, except that a re-evaluation of an
 individual carries that individual's key with ``repeat`` > 0; at most one request per key is
 outstanding at any time, so a key names an outstanding request unambiguously.

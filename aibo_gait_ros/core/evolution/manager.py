@@ -23,7 +23,7 @@ _CHECKPOINT_VERSION = 1
 
 
 def make_gait_id(run_id: str, key: str, attempt: int) -> str:
-    """DESIGN.md §2: ``<run>/g<generation>/i<individual>/a<attempt>`` (key = ``g<g>/i<i>``)."""
+    """docs/design.md: ``<run>/g<generation>/i<individual>/a<attempt>`` (key = ``g<g>/i<i>``)."""
     return f'{run_id}/{key}/a{int(attempt)}'
 
 

@@ -1,4 +1,4 @@
-"""The paper's evolutionary algorithm (Röfer, RoboCup 2004, section 3), as DESIGN.md §3 restates it.
+"""The paper's evolutionary algorithm (Röfer, RoboCup 2004, section 3), as docs/design.md restates it.
 
 - A population of 15, created from one hand-tuned parameter set by mutation (eq. 9).
 - Fitness-proportional selection: an individual's share of the population's total fitness is the
@@ -76,7 +76,7 @@ def extrapolate(ga: np.ndarray, gb: np.ndarray, fa: float, fb: float,
                 rng: np.random.Generator) -> np.ndarray:
     """Eq. (11): a child outside the segment a–b, beyond the parent that the fitness favours.
 
-    Sign note (DESIGN.md §3). The text extracted from the paper's PDF prints the differences as
+    Sign note (docs/design.md). The text extracted from the paper's PDF prints the differences as
     ``g^b + (1−β)(g^a − g^b)`` and ``g^a + (β−1)(g^b − g^a)``, which would put the child *between*
     the parents, i.e. make this a second interpolation. The paper's words fix the reading used
     here: "the extrapolating step shall find a solution that is outside" and "the amount and

@@ -36,7 +36,7 @@ class ReEvaluationSettings:
     underflow counts as the smallest positive float) or 'arithmetic' (the plain mean, for
     fitness of any sign). For eq. (15), f = exp(φ − βw − γv), the geometric mean is the fitness
     of the mean error and vibration, while the arithmetic mean of a convex exp() is pulled up by
-    single lucky evaluations (measured in docs/NOTES-evolution.md).
+    single lucky evaluations (measured in docs/learning.md).
     """
 
     top_k: int = 3

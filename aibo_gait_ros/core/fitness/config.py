@@ -23,9 +23,9 @@ numbers so that speed decides first and smoothness second, as in the paper's exp
   0.018 m/s difference is ≈ 4 σ of that noise.
 * ``gamma = 0.1 s²/m``: 1 m/s² more vibration costs as much as 0.005 m/s of speed; the measured
   spread of vibration between gaits (±0.65 m/s²) then changes f by at most exp(0.13) ≈ 14 %,
-  less than a 10 % speed difference (43 %). With 0.5 s²/m (the first choice) vibration
-  outweighed speed and the fitness ranked gaits by smoothness (Spearman of fitness and true
-  speed 0.25 on bench fitness-validity).
+  less than a 10 % speed difference (43 %). With 0.5 s²/m vibration would outweigh speed and
+  the fitness rank gaits by smoothness (Spearman of fitness and true speed 0.25 on bench
+  fitness-validity).
 * ``phi = 9.0`` (dimensionless) only scales f and cancels in every ratio that selection and
   crossover use; it is chosen so that a typical gait (w = 0.42 m/s, v = 6 m/s²) has f ≈ 1:
   9 − 20·0.42 − 0.1·6 = 0.

@@ -128,7 +128,7 @@ def fit_calibration(samples: dict[str, np.ndarray], *, robot: str, gait: str,
     ``cross``: each axis also gets one cross term (OdometryConfig.cross: x from y, y from x,
     θ from y), fitted jointly with its gain. θ from x is left out on purpose: a full 3×3
     matrix fitted the training walks' spurious rotations and doubled the held-out forward
-    error (docs/NOTES-odometry-fitness.md, "Calibration").
+    error (docs/odometry.md, "Calibration").
 
     ``table``: after the gains (and cross terms), a slip table (OdometryConfig.slip_table)
     with one entry per walk (``samples['walk']``; all steps one walk without it): the walk's

@@ -52,7 +52,7 @@ class OdometryConfig:
     stance_trim_frames: int = 1
     #: exact variant: a stance foot's velocity as the least-squares 'slope' of its position
     #: over the stance frames, or as its 'displacement' over its contact time (d^h / τ^h, the
-    #: DESIGN.md §3 wording); equal for a foot moving steadily, the slope is less sensitive to
+    #: docs/design.md wording); equal for a foot moving steadily, the slope is less sensitive to
     #: the noise of a run's end frames (exact_speeds: 23.7 → 16.8 % straight on the ERS-7)
     stance_velocity: str = 'slope'
     #: ``measured_rigid``: each contact's velocity is the mean of its per-frame-pair velocities
@@ -92,8 +92,8 @@ class OdometryConfig:
     #: 'blend' (the executed turn rate plus the feet's low-passed disagreement with it, see
     #: heading_blend). The feet's turn rate rests on two feet 0.12 m apart whose stances do not
     #: overlap in a trot, so walking straight it is noisy (0.15 rad/s per step on the simulated
-    #: ERS-7), while the executed one misses every turn the engine did not plan (docs/NOTES-
-    #: odometry-fitness.md, "Calibration"). Without an executed turn rate (no step_phase) the
+    #: ERS-7), while the executed one misses every turn the engine did not plan (docs/
+    #: odometry.md, "Calibration"). Without an executed turn rate (no step_phase) the
     #: measured one is used.
     heading_source: str = 'measured'
     #: calibration gain on the executed turn rate ('executed' and 'blend')

@@ -1,7 +1,7 @@
 """The body's speed from the front legs' cowling: a measurement beside the paper's hind feet.
 
 The simulated ERS-7 walks on its forearms. Its front paws never touch the carpet in the
-PWalk-style gaits (docs/NOTES-odometry-fitness.md, session 6). What touches the carpet is
+PWalk-style gaits (docs/odometry.md). What touches the carpet is
 the lowest point of each front lower leg's cowling arc, and that point is known from the
 joint angles (:meth:`~aibo_gait_ros.core.robot.kinematics.LegKinematics.cowling_point`, the
 geometry the engine's inverse kinematics uses). No switch senses that contact. In a trot,
@@ -130,7 +130,7 @@ def _speed(pairs: _Pairs) -> np.ndarray:
     moved = np.zeros(2)
     time = 0.0
     for dt, pa, pb in pairs:
-        for j in range(len(dt)):       # pair by pair: the same sums as session 7's code
+        for j in range(len(dt)):       # pair by pair, in frame order (the fitness's sums)
             moved -= pb[j] - pa[j]
             time += dt[j]
     return moved / time if time > 0.0 else np.full(2, math.nan)

@@ -226,10 +226,10 @@ def exact_speeds(left: StanceStats, right: StanceStats, velocity: str = 'slope')
     slope over its contact frames, which for a foot moving steadily is ``d^h / τ^h``, the eq. 1
     offset over its contact time) at its mean stance position; both feet are weighted by their
     contact time; ``velocity='displacement'`` uses ``d^h / τ^h`` itself. NaN if a foot never
-    touched. The slope instead of ``d^h / τ^h`` (session 4):
-    over ERS-7 forward walks on 3 seeds the straight-walk distance error fell from 23.7 % to
-    16.8 %, sideways 16.8 → 12.3 %, the turn's heading error 18 → 11 %, the ERS-210 Table 1
-    walk 20.4 → 7.4 % (uncalibrated; docs/NOTES-odometry-fitness.md).
+    touched. Why the slope and not ``d^h / τ^h``: over ERS-7 forward walks on 3 seeds it reads
+    the straight-walk distance within 16.8 % against 23.7 %, sideways 12.3 % against 16.8 %,
+    the turn's heading 11 % against 18 %, the ERS-210 Table 1 walk 7.4 % against 20.4 %
+    (uncalibrated; docs/odometry.md).
     """
     if left.contact_time <= 0.0 or right.contact_time <= 0.0:
         return np.array(NAN3)

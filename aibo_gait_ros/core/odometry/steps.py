@@ -83,7 +83,7 @@ class StepResult:
     reason: str
     measured: np.ndarray          # eqs. (1) + (6)–(8)
     measured_swing: np.ndarray    # eqs. (12) + (6)–(8)
-    measured_exact: np.ndarray    # exact variant (DESIGN.md §3 note)
+    measured_exact: np.ndarray    # exact variant (docs/design.md, the note on exactness)
     requested: np.ndarray         # request as asked, mean over the step's phase samples
     executed: np.ndarray          # after the engine's limits, mean likewise (forward odometry)
     contact_fraction: np.ndarray  # (2,) left, right: contact time / duration

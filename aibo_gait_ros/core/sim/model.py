@@ -62,7 +62,7 @@ def cowl_centerline(robot: RobotConfig, leg: str) -> np.ndarray:
 def shell_friction(robot: RobotConfig) -> float:
     """Sliding friction of the robot's plastic parts on the carpet (all geoms but the paws):
     ``contact.shell_friction`` of the robot yaml, else the paw friction (one friction for
-    everything, the old model)."""
+    everything)."""
     value = robot.contact.shell_friction
     return float(robot.contact.friction[0]) if value is None else float(value)
 

@@ -219,7 +219,7 @@ def evaluate_gait(robot_name: str, gait: GaitSet, *, seconds: float = 5.0,
                   pose_jitter: float = 0.03) -> dict[str, Any]:
     """Walk ``gait`` on the simulated ``robot_name`` and return the evaluation fields.
 
-    ``request`` defaults to "as fast as possible" (DESIGN.md §2: 0.6 m/s ERS-7, 0.45 m/s
+    ``request`` defaults to "as fast as possible" (docs/design.md: 0.6 m/s ERS-7, 0.45 m/s
     ERS-210). The robot starts standing in the engine's first-frame pose. The fitness uses
     a window of ``ignore`` s transition and ``seconds − ignore`` s assessment and the
     ``fitness_odometry`` choice (default: the robot's, ``fitness_odometry_for``). The robot walks on an endless carpet unless

@@ -124,7 +124,7 @@ def test_step_phase_and_gait_switch_at_step_boundary(ers210, first, second):
     more than 0.12 rad from the previous frame's (fixed bounds: the best set's own fastest
     motion is 0.167 rad/frame — its front air phase swings 90 mm in 13 frames, cos profile
     peak π/2·90/13 ≈ 11 mm/frame at a ~70 mm lever — and its own largest change of step 0.10;
-    a jump of J rad in one frame raises the second difference by J: the old 0.74 rad spike)."""
+    a jump of J rad in one frame raises the second difference by J: a 0.74 rad spike fails)."""
     a, b = _gait(first), _gait(second)
     e = WalkingEngine(ers210, a)
     e.set_request(0.45, 0.0, 0.0)

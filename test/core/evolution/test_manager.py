@@ -39,7 +39,7 @@ def ok(attempt, f=None) -> Report:
 
 
 def test_gait_id_format_round_trip():
-    """DESIGN.md §2: <run>/g<generation>/i<individual>/a<attempt>, parsed back; a file stem is no dispatch id."""
+    """docs/design.md: <run>/g<generation>/i<individual>/a<attempt>, parsed back; a file stem is no dispatch id."""
     gid = make_gait_id('run-7', 'g12/i3', 2)
     assert gid == 'run-7/g12/i3/a2'
     assert parse_gait_id(gid) == ('run-7', 'g12/i3', 2)

@@ -370,7 +370,7 @@ def test_reevaluation_makes_reported_fitness_less_optimistic():
     """The best single evaluation overstates the truth (a lucky draw); the wrapper's mean over repeats overstates it less.
 
     Optimism = log(reported fitness) - log(true fitness); over seeds 0-9 measured 7.3 on average
-    for plain random search, 0.7 with the wrapper's geometric mean (docs/NOTES-evolution.md).
+    for plain random search, 0.7 with the wrapper's geometric mean (docs/learning.md).
     """
     def optimism(reevaluation):
         opt = make_optimizer('random', X0, LOWER, UPPER, RADIUS, seed=4, reevaluation=reevaluation)

@@ -1,4 +1,4 @@
-"""Statistical and exact tests of the paper's evolutionary algorithm (DESIGN.md §3, eqs. 9-11).
+"""Statistical and exact tests of the paper's evolutionary algorithm (docs/design.md, eqs. 9-11).
 
 Tolerances: with N independent draws, an observed frequency of an event of probability p has
 binomial standard error sqrt(p(1-p)/N); a mean of a U(-r, r) variable has standard error

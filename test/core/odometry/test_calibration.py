@@ -383,7 +383,7 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     """The ERS-7 start gait's calibration walks (seed 101), calibrated once from the
     simulator's per-step truth and once as a team would, from each walk's end pose only:
     the gains and cross terms agree within 0.02 (measured: the x gain 0.976 / 0.989, the
-    rest within 0.005; docs/NOTES-odometry-fitness.md, session 9), and on a held-out walk
+    rest within 0.005; docs/odometry.md), and on a held-out walk
     forward (seed 0) both read the distance within 5 % (measured 0.8 / 0.9 %) where the
     uncalibrated rigid fit is off by 8.9 % (bench odometry: 8.9–11.4 % over seeds)."""
     from aibo_gait_ros.bench.odometry import run_one

@@ -15,7 +15,7 @@ def _gait(name: str):
 
 
 def test_table1_initial_walks_forward_on_front_knees():
-    """ERS-210 Table 1 initial: > 0.1 m/s ground truth over 5 s (issue 4), not fallen; front paw
+    """ERS-210 Table 1 initial: > 0.1 m/s ground truth over 5 s, not fallen; front paw
     switches stay open, hind switches close each step (the paper's knee walking)."""
     r = evaluate_gait('ers210', _gait('ers210_table1_initial'), seconds=5.0)
     assert not r['fell']
@@ -29,7 +29,7 @@ def test_table1_initial_walks_forward_on_front_knees():
 def test_table1_best_faster_than_initial():
     """ERS-210 Table 1 best set walks forward without falling and faster than the initial set
     (the paper's order on the real robot: the best set is the learned improvement), by at
-    least 20 % (measured 0.284 vs 0.209 m/s, docs/NOTES-engine.md); front paws never close."""
+    least 20 % (measured 0.284 vs 0.209 m/s, docs/engine.md); front paws never close."""
     best = evaluate_gait('ers210', _gait('ers210_table1_best'), seconds=5.0)
     init = evaluate_gait('ers210', _gait('ers210_table1_initial'), seconds=5.0)
     assert not best['fell'] and not init['fell']
@@ -39,7 +39,7 @@ def test_table1_best_faster_than_initial():
 
 @pytest.mark.parametrize('seed', range(5))
 def test_ers7_initial_walks(seed):
-    """ERS-7 start gait: at least 0.15 m/s forward (issue 4) without falling, five seeds."""
+    """ERS-7 start gait: at least 0.15 m/s forward without falling, five seeds."""
     r = evaluate_gait('ers7', _gait('ers7_initial'), seconds=5.0, seed=seed)
     assert not r['fell'] and r['speed_ground_truth']['x'] >= 0.15
 
