@@ -122,7 +122,6 @@ class FrameMessages:
     :meth:`fill` sets the frame's fields and returns joint_states, foot_contacts, imu,
     back_switch, and ground_truth/odom when asked for and the frame carries ground truth.
     """
-
     def __init__(self, *, joint_names: Sequence[str], legs: Sequence[str],
                  frame_id: str = 'base_link', ground_truth: bool = True) -> None:
 
@@ -245,7 +244,6 @@ class EngineMessages:
     """The walking engine's per-frame ``joint_commands`` and ``step_phase`` as CDR bytes,
     equal to :func:`joint_command_msg` and :func:`step_phase_msg` (aibo_gait_ros.cdr); one
     step_phase template per gait id (its length moves the fields after it)."""
-
     def __init__(self, joint_names: Sequence[str]) -> None:
         self._names = list(joint_names)
         self._command: CdrTemplate | None = None
@@ -407,7 +405,6 @@ def imu_to_acceleration(msg: MessageLike) -> tuple[float, np.ndarray]:
 
 def fitness_result_to_msg(result: FitnessResult) -> FitnessReport:
     """A core.fitness.FitnessResult as FitnessReport; header.stamp = result.stamp."""
-
     m = FitnessReport()
     m.header.stamp = float_to_stamp(result.stamp if math.isfinite(result.stamp) else 0.0)
     m.gait_id = result.gait_id
@@ -449,7 +446,6 @@ def status_to_msg(status: ManagerStatus, schema: GaitSchema | None = None, *,
                   stamp: Time | None = None) -> EvolutionStatus:
     """A core.evolution.manager.ManagerStatus as EvolutionStatus (best empty before the first
     evaluation; population_fitness in batch order, NaN where not told yet)."""
-
     schema = schema or load_schema()
     m = EvolutionStatus()
     if stamp is not None:

@@ -29,7 +29,7 @@ parameters:
   - {name: front_y_offset,        unit: mm,    lower: 40.0,   upper: 110.0, radius: 4.0,
      meaning: "lateral distance of the front locus centre from the body centre line"}
   - {name: front_x_offset,        unit: mm,    lower: 10.0,   upper: 110.0, radius: 4.0,
-     meaning: "forward position of the front locus centre relative to the body centre"}
+     meaning: "forward distance of the front locus centre from its shoulder joint (walking frame)"}
   - {name: front_step_height,     unit: mm,    lower: 0.0,    upper: 40.0,  radius: 2.0,
      meaning: "lift of a front foot above the ground line during its air phase"}
   - {name: front_tilt,            unit: rad,   lower: -1.0,   upper: 1.0,   radius: 0.08,
@@ -46,7 +46,7 @@ parameters:
   - {name: rear_y_offset,         unit: mm,    lower: 40.0,   upper: 110.0, radius: 4.0,
      meaning: "lateral distance of the rear locus centre from the body centre line"}
   - {name: rear_x_offset,         unit: mm,    lower: -110.0, upper: 0.0,   radius: 4.0,
-     meaning: "forward position of the rear locus centre relative to the body centre (negative: behind)"}
+     meaning: "forward distance of the rear locus centre from its hip joint (negative: behind it)"}
   - {name: rear_step_height,      unit: mm,    lower: 0.0,    upper: 50.0,  radius: 2.5,
      meaning: "lift of a hind foot above the ground line during its air phase"}
   - {name: rear_tilt,             unit: rad,   lower: -1.0,   upper: 1.0,   radius: 0.08,

@@ -36,4 +36,5 @@ class FitnessError(AiboGaitError, ValueError):
 
 
 class BackendError(AiboGaitError):
-    """A robot backend (simulator or robot proxy) cannot be created or has failed."""
+    """A robot backend (the sensor bridge's robot: the simulator) cannot be created or has
+    failed, or was given bad options."""

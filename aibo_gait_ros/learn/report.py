@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from aibo_gait_ros.core.evolution.run_files import read_history, told
-from aibo_gait_ros.core.robot.config import LEGS
+from aibo_gait_ros.core.robot.config import FRAME_DT, LEGS
 
 PAPER = ('ERS-210 forward 311 ± 3 mm/s after about 3 h; ERS-7 forward 400 mm/s at 2.3 steps/s, '
          'backward 294 mm/s at 1.9 steps/s; ball following 331 mm/s forward, 195°/s rotation '
@@ -69,7 +69,7 @@ def plot_fitness(out: Path, rows, truth) -> Path:
 def plot_trajectories(out: Path, tr) -> Path:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
-    k0 = max(0, len(tr.t) - int(2 * 0.55 / 0.008))      # the last two steps or so
+    k0 = max(0, len(tr.t) - int(2 * 0.55 / FRAME_DT))    # the last two steps or so
     for ax, legs, title in ((axes[0], ('lh',), 'hind leg (lh)'), (axes[1], ('lf',), 'front leg (lf)')):
         for leg in legs:
             i = LEGS.index(leg)

@@ -19,7 +19,7 @@ from aibo_gait_ros.core.fitness.assessor import FitnessAssessor, FitnessResult
 from aibo_gait_ros.core.fitness.config import FitnessConfig, fitness_odometry_for
 from aibo_gait_ros.core.fitness.pause import PauseMatcher
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
-from aibo_gait_ros.core.robot.config import ROBOT_NAMES
+from aibo_gait_ros.core.robot.config import FRAME_DT, ROBOT_NAMES
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
                                StepPhase)
 from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
@@ -39,7 +39,7 @@ PARAMETERS = (
     Param('phi', D.phi, 'offset of eq. (15)', -1e3, 1e3),
     Param('transition', D.transition, 's of valid time ignored at the start of an individual',
           0.0, 3600.0),
-    Param('assess', D.assess, 's of valid time assessed after the transition', 0.008, 3600.0),
+    Param('assess', D.assess, 's of valid time assessed after the transition', FRAME_DT, 3600.0),
     Param('fitness_odometry', None,
           "the speeds eq. (13) compares with the request: swing (eq. 12 + 6–8, the paper's), "
           'paper (eq. 1 + 6–8), exact (the exact variant), swing_forearm / exact_forearm (x and y '

@@ -258,6 +258,12 @@ class OdometryEstimatorNode(Node):
                 self._step_log.write(json.dumps(step_record(u.step)) + '\n')
             if not u.step.valid:
                 self.get_logger().debug(f'step {u.step.step_index} invalid: {u.step.reason}')
+            elif u.odom.source != self._config.odom_source:
+                # a valid step the chosen source could not measure (rigid without the front
+                # legs' angles in joint_states): odom falls back, and the user should know why
+                self._warn('source', f'odom_source {self._config.odom_source} measured nothing '
+                                     f'in step {u.step.step_index} (front joint angles missing '
+                                     f'from joint_states?); odom moved by {u.odom.source}')
         late = self._estimator.late_frames
         if late > self._late:
             self._warn('late', f'{late - self._late} frame(s) arrived after their step was '

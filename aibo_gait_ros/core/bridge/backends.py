@@ -1,7 +1,7 @@
 """The sensor bridge's backend registry: which robots the bridge can drive, and their options.
 
-A backend is a :class:`~aibo_gait_ros.core.robot.backend.RobotBackend` (the simulator, or a
-real robot behind a protocol). Each registers a
+A backend is a :class:`~aibo_gait_ros.core.robot.backend.RobotBackend`; the registry holds the
+MuJoCo Aibo, ``sim``. Each backend registers a
 :class:`~aibo_gait_ros.core.robot.backend.BackendSpec`: its name, the dataclass
 of its options — flat fields, which the bridge node declares as its own parameters (a field's
 ``metadata['doc']`` is the parameter's description, ``metadata['range']`` its range) — and a

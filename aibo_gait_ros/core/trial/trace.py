@@ -16,7 +16,7 @@ from aibo_gait_ros.core.odometry.config import OdometryConfig
 from aibo_gait_ros.core.odometry.estimator import OdometryEstimator
 from aibo_gait_ros.core.odometry.feet import HindFeet
 from aibo_gait_ros.core.odometry.steps import JointFrame, PhaseSample
-from aibo_gait_ros.core.robot.config import LEGS, load_robot
+from aibo_gait_ros.core.robot.config import FRAME_DT, LEGS, load_robot
 from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.core.schema import GaitSet
 
@@ -48,7 +48,7 @@ def trace_gait(robot_name: str, gait: GaitSet, *, seconds: float = 6.0,
     frame = sim.reset(out.joint_targets)
     feet = HindFeet(kin.forward)
     odo = OdometryEstimator(OdometryConfig(odom_source='exact'))   # the hind feet alone
-    n = int(round(seconds / 0.008))
+    n = int(round(seconds / FRAME_DT))
     rec = {k: [] for k in ('t', 'pc', 'pm', 'kc', 'km', 'c', 'gt')}
     odom, fwd, odom_t = [], [], []
     pose0 = frame.truth.pose.copy()
