@@ -219,10 +219,20 @@ def test_frames_without_the_front_legs_still_measure_the_hind_feet(ros, start_no
     assert [bool(np.isnan(u.step.measured_forearm[0])) for u in expected].count(True) == 1
     assert all(u.step.valid or u.step.reason_code != FRAME_GAP for u in expected)
     assert 'measured_forearm NaN' in proc.output() and 'lf_rotator' in proc.output()
+    # that step is valid for the hind feet, but the default odom_source (rigid) measured
+    # nothing in it: odom fell back to the executed request, and the log says so
+    holed = next(u for u in expected if np.isnan(u.step.measured_forearm[0]))
+    assert holed.step.valid and holed.odom.source == 'forward'
+    assert (f'odom_source rigid measured nothing in step {holed.step.step_index}'
+            in proc.output()), proc.output()
     bad = start_node('odometry_estimator', ros_args=['-p', 'legs:=[lf, rf]'], name='front_legs')
     bad.proc.wait(30.0)
     assert bad.proc.returncode not in (0, None)
     assert 'legs must be [lh, rh]' in bad.output(), bad.output()
+    hind = start_node('odometry_estimator', ros_args=['-p', 'forearm:=false'], name='hind_only')
+    hind.proc.wait(30.0)
+    assert hind.proc.returncode == 2
+    assert 'odom_source rigid needs forearm true' in hind.output(), hind.output()
 
 
 def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_path):
