@@ -1,4 +1,16 @@
-"""CMA-ES through pycma, behind the ask/tell contract."""
+"""CMA-ES through pycma, behind the ask/tell contract.
+
+CMA-ES (Hansen & Ostermeier 2001, "Completely derandomized self-adaptation in
+evolution strategies", Evol. Comput. 9(2)) through pycma's ``cma.CMAEvolutionStrategy``
+ask/tell, with ``bounds`` (pycma's BoundTransform) and ``CMA_stds = radius``. pycma minimises,
+so it is told ``-fitness``. Optional uncertainty handling with ``cma.NoiseHandler`` (Hansen,
+Niederberger, Guzzella & Koumoutsakos 2009, "A method for handling uncertainty in evolutionary
+optimization ...", IEEE TEC 13(1)): its re-evaluations become a second batch per iteration,
+so they too run asynchronously on the robots. pycma draws from ``numpy.random``'s global
+generator; this wrapper gives it a private sampler (its ``randn`` option) and swaps in its own
+legacy state around every pycma call, so runs are reproducible from the injected Generator,
+serializable, and leave the global state untouched.
+"""
 from __future__ import annotations
 
 import base64
@@ -24,7 +36,6 @@ def _import_cma() -> Any:
     return cma
 
 
-# --------------------------------------------------------------------------------------- CMA-ES
 @dataclass(frozen=True)
 class CMAESSettings:
     """Static settings of the CMA-ES peer.

@@ -1,4 +1,14 @@
-"""Kohl & Stone's policy gradient (ICRA 2004), behind the ask/tell contract."""
+"""Kohl & Stone's policy gradient (ICRA 2004), behind the ask/tell contract.
+
+The policy-gradient method of N. Kohl and P. Stone, "Policy Gradient
+Reinforcement Learning for Fast Quadrupedal Locomotion", ICRA 2004 (section IV): t random
+policies around π, each parameter perturbed by one of {−ε, 0, +ε}; per parameter the average
+score of the policies with +ε, 0, −ε; adjustment A_n = 0 if the 0 group is best, else
+Avg(+ε) − Avg(−ε); A normalised and scaled by η; π ← π + A. Kohl & Stone used t = 15 and
+η = 2 in their raw parameter units; here A is computed and normalised in ε-scaled coordinates
+(ε = epsilon·radius per gene), so the step is η in units of ε, which is meaningful when the
+genes have different units.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,7 +22,6 @@ from aibo_gait_ros.core.evolution.asktell import (
 )
 
 
-# --------------------------------------------------------------------------------- Kohl & Stone
 @dataclass(frozen=True)
 class KohlStoneSettings:
     """Static settings of Kohl & Stone's policy gradient (ICRA 2004).

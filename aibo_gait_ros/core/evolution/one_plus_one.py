@@ -1,4 +1,13 @@
-"""The (1+1)-ES hill climber with the 1/5th success rule."""
+"""The (1+1)-ES hill climber with the 1/5th success rule.
+
+The (1+1)-ES hill climber with the 1/5th success rule (Rechenberg 1973),
+in the exponential form ``σ ← σ·exp((s − p_t)/(d·(1 − p_t)))`` with ``p_t = 1/5`` and
+``d = 1 + n/2`` (Kern, Müller, Hansen, Büche, Ocenasek & Koumoutsakos 2004, "Learning
+probability distributions in continuous evolutionary algorithms — a comparative review",
+Natural Computing 3; Igel, Suttorp & Hansen 2006, GECCO, without the smoothing of the success
+rate). By default the parent is re-evaluated beside every child and the child compared with
+the median of the parent's evaluations, so that one lucky evaluation cannot freeze the climber.
+"""
 from __future__ import annotations
 
 import math
@@ -14,7 +23,6 @@ from aibo_gait_ros.core.evolution.asktell import (
 )
 
 
-# ------------------------------------------------------------------------------------- (1+1)-ES
 @dataclass(frozen=True)
 class OnePlusOneSettings:
     """Static settings of the (1+1)-ES.

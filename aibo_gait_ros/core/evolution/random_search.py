@@ -1,4 +1,9 @@
-"""Random search: the baseline every optimizer must beat."""
+"""Random search: the baseline every optimizer must beat.
+
+Random search (e.g. Bergstra & Bengio 2012, JMLR 13, as the baseline any
+optimizer must beat): uniform in the bounds, or uniform within ``local_scale·radius`` of the
+seed.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,7 +17,6 @@ from aibo_gait_ros.core.evolution.asktell import (
 )
 
 
-# -------------------------------------------------------------------------------- random search
 @dataclass(frozen=True)
 class RandomSearchSettings:
     """Static settings of random search.

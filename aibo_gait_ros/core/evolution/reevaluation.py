@@ -1,4 +1,10 @@
-"""A wrapper that re-evaluates the best individuals of any optimizer (noisy fitness)."""
+"""A wrapper that re-evaluates the best individuals of any optimizer (noisy fitness).
+
+:class:`ReEvaluating` wraps any optimizer and re-asks the current top-k
+individuals (by mean fitness) for re-evaluation after each generation of the inner optimizer;
+its reported best is the individual with the highest mean among those evaluated at least
+``min_evaluations`` times, never one lucky evaluation.
+"""
 from __future__ import annotations
 
 import dataclasses

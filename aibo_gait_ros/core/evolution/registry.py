@@ -1,4 +1,19 @@
-"""The optimizer registry, and a synchronous run loop."""
+"""The optimizer registry, and a synchronous run loop.
+
+The contract (asynchronous ask/tell, candidate keys, state round-trip) is documented in
+:mod:`aibo_gait_ros.core.evolution.asktell`; the paper's algorithm is
+:mod:`aibo_gait_ros.core.evolution.paper`, its peers are the other modules of this package.
+Fitness is MAXIMISED everywhere. Every optimizer takes the problem as arrays ``x0, lower, upper,
+radius`` (the schema's seed set, bounds and mutation radii) and works in units of ``radius``
+where a step size is needed, so genes in mm, s and ratios are treated alike.
+
+``OPTIMIZERS[name]`` is the class; ``make_optimizer(name, x0, lower, upper, radius,
+rng=None, seed=None, reevaluation=None, **settings)`` builds one with its settings dataclass;
+``optimizer_from_state(state)`` restores any of them; ``run(optimizer, evaluate, budget)`` is the
+synchronous loop for tests and benchmarks.
+
+``build_optimizer`` builds one over the gait schema's bounds and radii for the evolution manager.
+"""
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping
@@ -25,7 +40,6 @@ from aibo_gait_ros.core.schema import (
     GaitSchema,
 )
 
-# ------------------------------------------------------------------------------------ registry
 OPTIMIZERS: dict[str, type[BatchOptimizer]] = {
     'paper': PaperEvolution,
     'cmaes': CMAES,
