@@ -22,11 +22,11 @@ PKG = 'aibo_gait_ros'
 
 
 def installed_node_names() -> list[str]:
-    """The node modules the installed package holds — those with a ``main`` (each must have an
-    executable); the others (common, parameters, startup) are what the nodes share."""
-    import aibo_gait_ros.nodes as nodes
-    return sorted(p.stem for p in Path(nodes.__file__).parent.glob('*.py')
-                  if '\ndef main(' in p.read_text())
+    """The node modules the installed package holds — a module with a ``main`` and a Node
+    subclass (each must have an executable); the others (common, parameters, startup) are what
+    the nodes share."""
+    from aibo_gait_ros.nodes.parameters import node_classes
+    return sorted(node_classes())
 
 
 def check_layout(prefix: Path) -> None:
