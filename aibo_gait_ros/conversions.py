@@ -122,9 +122,9 @@ class FrameMessages:
     :meth:`fill` sets the frame's fields and returns joint_states, foot_contacts, imu,
     back_switch, and ground_truth/odom when asked for and the frame carries ground truth.
     """
+
     def __init__(self, *, joint_names: Sequence[str], legs: Sequence[str],
                  frame_id: str = 'base_link', ground_truth: bool = True) -> None:
-
         self.ground_truth = ground_truth
         self.js = JointState()
         self.js.name = list(joint_names)
@@ -239,11 +239,11 @@ def step_phase_msg(out: EngineOutput, *, stamp: Time) -> StepPhase:
     return m
 
 
-
 class EngineMessages:
     """The walking engine's per-frame ``joint_commands`` and ``step_phase`` as CDR bytes,
     equal to :func:`joint_command_msg` and :func:`step_phase_msg` (aibo_gait_ros.cdr); one
     step_phase template per gait id (its length moves the fields after it)."""
+
     def __init__(self, joint_names: Sequence[str]) -> None:
         self._names = list(joint_names)
         self._command: CdrTemplate | None = None
