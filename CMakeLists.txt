@@ -20,6 +20,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/EvolutionStatus.msg"
   "msg/BackSwitchEdge.msg"
   "msg/FitnessProgress.msg"
+  "msg/SensorBatch.msg"
+  "msg/StepPhaseBatch.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -104,8 +104,23 @@ class _Writer:
             else:
                 self.fields[path] = (len(self.buf), '')
             return
+        start = len(self.buf)
         for i, v in enumerate(values):
             self.value(typ, v, f'{path}[{i}]')
+            if '/' in typ:
+                self._merge(f'{path}[{i}]')
+        # a sequence of messages of uniform primitives (builtin_interfaces/Time[]) is one block:
+        # one field for all its elements
+        elements = [self.fields.get(f'{path}[{i}]') for i in range(len(values))]
+        if elements and all(e is not None for e in elements):
+            offset, end = elements[0][0], elements[0][0]
+            for off, code in elements:
+                if off != end:
+                    return
+                end += struct.calcsize('<' + code)
+            self.fields[path] = (offset, ''.join(code for _, code in elements))
+        elif not elements and '/' in typ:
+            self.fields[path] = (start, '')
 
     def message(self, msg: Any, path: str = '') -> None:
         for name, typ in msg.get_fields_and_field_types().items():
@@ -226,6 +241,15 @@ def _ops(msg_type: type, prefix: str = '') -> list[tuple]:
             if _STRING.match(inner) and typ.startswith('sequence<'):
                 out.append((_SEQ_STR, path, '', 4, ()))
                 continue
+            if '/' in inner and typ.startswith('sequence<'):
+                # a sequence of messages of one primitive size (builtin_interfaces/Time[]):
+                # read as one flat tuple of their values, element after element
+                sub = _ops(_nested_type(inner))
+                sizes = {op[3] for op in sub}
+                if not sub or any(op[0] != _PRIM for op in sub) or len(sizes) != 1:
+                    raise CdrError(f'{path}: {typ} is not supported')
+                out.append((_SEQ_OP, path, ''.join(op[2] for op in sub), sizes.pop(), ()))
+                continue
             if inner not in _PRIMITIVES:
                 raise CdrError(f'{path}: {typ} is not supported')
             c = _PRIMITIVES[inner]
@@ -277,7 +301,9 @@ def _markers(path: str) -> list[str]:
 class CdrReader:
     """Reads the ``fields`` (dotted paths: ``header.stamp``, ``position``, ``requested``) of
     ``msg_type``'s CDR bytes; :meth:`read` returns a view with the message's attribute paths.
-    Sequences and arrays come back as tuples, strings as str. Bytes that end before the
+    Sequences and arrays come back as tuples, strings as str; a sequence of messages of one
+    primitive size (``builtin_interfaces/Time[]``) as one flat tuple of its elements' values
+    (sec, nanosec, sec, nanosec, ...). Bytes that end before the
     fields, or are not little-endian CDR, raise :class:`CdrError`; reading stops after the
     last field asked for."""
 
@@ -366,12 +392,13 @@ class CdrReader:
                 o += 4
                 if n:
                     o += -o % size
-                    if o + n * size > end:
+                    nbytes = n * size * len(code)
+                    if o + nbytes > end:
                         raise CdrError(f'{self.msg_type.__name__}.{path}: {n} elements do '
                                        f'not fit in {len(data)} bytes')
                     if keep:
-                        out[path] = unpack(f'<{n}{code}', data, o + 4)
-                    o += n * size
+                        out[path] = unpack('<' + code * n, data, o + 4)
+                    o += nbytes
                 elif keep:
                     out[path] = ()
         return out

@@ -13,9 +13,11 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from aibo_gait_ros.cdr import CdrTemplate, TemplateCache
 from aibo_gait_ros.core.engine.walking import EngineOutput
@@ -25,11 +27,11 @@ from aibo_gait_ros.core.fitness.assessor import FitnessResult
 from aibo_gait_ros.core.odometry.pose import OdomState, extrapolate
 from aibo_gait_ros.core.odometry.steps import PhaseSample, StepResult
 from aibo_gait_ros.core.robot.backend import SensorFrame
-from aibo_gait_ros.core.robot.config import JOINT_NAMES
+from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES
 from aibo_gait_ros.core.schema import (GaitSchema, GaitSet, gait_from_array, load_schema,
                                        validate_gait)
 from aibo_gait_ros.msg import (EvolutionStatus, FitnessReport, FootContacts, GaitParameters,
-                               StepOdometry, StepPhase)
+                               SensorBatch, StepOdometry, StepPhase, StepPhaseBatch)
 
 #: a message, or a raw-subscription view of its fields (aibo_gait_ros.cdr.CdrReader) with the
 #: same attribute paths: what the readers of the per-frame topics take
@@ -45,6 +47,11 @@ def stamp_to_float(stamp: Time) -> float:
 def time_to_ns(stamp: Time) -> int:
     """builtin_interfaces/Time -> integer nanoseconds (exact, for comparing stamps)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def float_to_stamp(t: float) -> Time:
@@ -249,6 +256,7 @@ class EngineMessages:
         self._command: CdrTemplate | None = None
         self._n = -1
         self._phase = TemplateCache(self._phase_template, size=4)
+        self._trajectory = TemplateCache(self._trajectory_template, size=8)
 
     def command(self, targets: Sequence[float], *, stamp: Time) -> bytes:
         if len(targets) != self._n:     # (stamp may be a CdrReader view: not put in a msg)
@@ -268,6 +276,208 @@ class EngineMessages:
             (stamp.sec, stamp.nanosec), int(out.step_index) & 0xFFFFFFFF, float(out.phase),
             bool(out.step_start), (r[0], r[1], 0.0, 0.0, 0.0, r[2]),
             (e[0], e[1], 0.0, 0.0, 0.0, e[2]))
+
+    def command_batch(self, targets: Sequence[Sequence[float]], *, stamp: Time) -> bytes:
+        """The joint targets of consecutive frames as a trajectory_msgs/JointTrajectory: point
+        k answers the frame ``stamp`` + k frames (its time_from_start)."""
+        t = self._trajectory.get((len(targets), len(targets[0])))
+        flat: list[Any] = [(stamp.sec, stamp.nanosec)]
+        flat += [list(q) for q in targets]
+        return t.pack(*flat)
+
+    def _trajectory_template(self, key: tuple[int, int]) -> CdrTemplate:
+        n, joints = key
+        m = JointTrajectory()
+        m.joint_names = self._names
+        for k in range(n):
+            ns = k * FRAME_NS
+            m.points.append(JointTrajectoryPoint(positions=[0.0] * joints))
+            m.points[-1].time_from_start.sec = ns // 1_000_000_000
+            m.points[-1].time_from_start.nanosec = ns % 1_000_000_000
+        return CdrTemplate(m, ['header.stamp', *(f'points[{k}].positions' for k in range(n))])
+
+    def phase_batch(self, outs: Sequence[EngineOutput], stamps: Sequence[Time]) -> bytes:
+        """The step clock of consecutive frames (``outs``, stamped ``stamps``) as one
+        StepPhaseBatch; each frame's values are the per-frame StepPhase's."""
+        m = StepPhaseBatch()
+        m.header.stamp = stamps[0]
+        m.stamps = list(stamps)
+        m.gait_ids = [o.gait_id for o in outs]
+        m.step_index = [int(o.step_index) & 0xFFFFFFFF for o in outs]
+        m.phase = [float(o.phase) for o in outs]
+        m.step_start = [bool(o.step_start) for o in outs]
+        m.requested = [float(v) for o in outs for v in (o.requested[0], o.requested[1],
+                                                         o.requested[2])]
+        m.executed = [float(v) for o in outs for v in (o.executed[0], o.executed[1],
+                                                        o.executed[2])]
+        return serialize_message(m)
+
+
+
+# --- batches of frames (the batched frame protocol, docs/design.md) -------------------------
+
+#: one frame, the lock-step's unit: 8 ms in ns
+FRAME_NS = int(round(FRAME_DT * 1e9))
+
+
+def _stamp_pairs(stamps: Sequence[Time]) -> list[int]:
+    out: list[int] = []
+    for s in stamps:
+        out += (int(s.sec), int(s.nanosec))
+    return out
+
+
+class BatchMessages:
+    """The bridge's ``sensor_batch`` of consecutive backend SensorFrames as CDR bytes: one
+    template per batch length (and ground truth or not), refilled every batch."""
+
+    def __init__(self, *, joint_names: Sequence[str], legs: Sequence[str],
+                 frame_id: str = 'base_link', ground_truth: bool = True) -> None:
+        self._joints, self._legs = list(joint_names), list(legs)
+        self._frame_id = frame_id
+        self.ground_truth = ground_truth
+        self._templates = TemplateCache(self._template, size=8)
+
+    def _template(self, key: tuple[int, bool]) -> CdrTemplate:
+        n, truth = key
+        m = SensorBatch()
+        m.header.frame_id = self._frame_id
+        m.stamps = [Time() for _ in range(n)]
+        m.joint_names, m.paw_names = self._joints, self._legs
+        m.positions = [0.0] * (n * len(self._joints))
+        m.paw_contacts = [False] * (n * len(self._legs))
+        m.accelerations = [0.0] * (3 * n)
+        m.back_switch = [False] * n
+        fields = ['header.stamp', 'stamps', 'positions', 'paw_contacts', 'accelerations',
+                  'back_switch']
+        if truth:
+            m.truth_pose, m.truth_twist = [0.0] * (7 * n), [0.0] * (3 * n)
+            fields += ['truth_pose', 'truth_twist']
+        return CdrTemplate(m, fields)
+
+    def serialize(self, frames: Sequence[SensorFrame], stamps: Sequence[Time]) -> bytes:
+        """``frames`` (n ≥ 1) stamped ``stamps`` as one SensorBatch."""
+        truth = self.ground_truth and frames[0].truth is not None
+        pos: list[float] = []
+        paws: list[bool] = []
+        acc: list[float] = []
+        for f in frames:
+            pos += f.joint_positions.tolist()
+            paws += [bool(c) for c in f.paw_contacts]
+            acc += f.acceleration.tolist()
+        values: list[Any] = [(stamps[-1].sec, stamps[-1].nanosec), _stamp_pairs(stamps), pos,
+                             paws, acc, [bool(f.back_switch) for f in frames]]
+        if truth:
+            pose: list[float] = []
+            twist: list[float] = []
+            for f in frames:
+                pose += f.truth.position.tolist() + f.truth.orientation.tolist()
+                twist += f.truth.twist.tolist()
+            values += [pose, twist]
+        return self._templates.get((len(frames), truth)).pack(*values)
+
+
+#: the fields each reader of a batch topic takes (nodes.common.subscribe_fields)
+SENSOR_BATCH_FIELDS = ('stamps', 'joint_names', 'positions', 'paw_names', 'paw_contacts',
+                       'accelerations', 'back_switch', 'truth_twist')
+STEP_PHASE_BATCH_FIELDS = ('stamps', 'gait_ids', 'step_index', 'phase', 'step_start',
+                           'requested', 'executed')
+BATCH_STAMP_FIELDS = ('stamps',)
+
+
+def _stamp_values(msg: MessageLike) -> Sequence[int]:
+    """(sec, nanosec, sec, nanosec, ...) of a batch's stamps: a raw view holds them flat, a
+    message as Time objects."""
+    s = msg.stamps
+    if len(s) and hasattr(s[0], 'sec'):
+        return _stamp_pairs(s)
+    return s
+
+
+def batch_stamps(msg: MessageLike) -> list[float]:
+    """A batch's frame stamps (s), each as stamp_to_float gives it for a per-frame message."""
+    s = _stamp_values(msg)
+    return [s[i] + s[i + 1] * 1e-9 for i in range(0, len(s), 2)]
+
+
+def batch_stamps_ns(msg: MessageLike) -> list[int]:
+    """A batch's frame stamps as integer nanoseconds (exact, for the lock-step)."""
+    s = _stamp_values(msg)
+    return [s[i] * 1_000_000_000 + s[i + 1] for i in range(0, len(s), 2)]
+
+
+def check_batch_stamps(stamps_ns: Sequence[int], what: str) -> None:
+    """A batch's stamps must be strictly increasing (InputMessageError otherwise)."""
+    if not stamps_ns:
+        raise InputMessageError(f'{what}: an empty batch')
+    for a, b in zip(stamps_ns, stamps_ns[1:]):
+        if b <= a:
+            raise InputMessageError(f'{what}: stamps not increasing ({a} ns, then {b} ns)')
+
+
+def sensor_batch_frames(msg: MessageLike) -> tuple[list[float], np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+    """A SensorBatch's stamps (s) and, frame-major, its joint angles (n, joints) in its
+    ``joint_names`` order, paw switches (n, paws) and accelerations (n, 3); InputMessageError
+    for arrays that do not fit the frame count or non-monotonic stamps."""
+    ns = batch_stamps_ns(msg)
+    check_batch_stamps(ns, 'sensor_batch')
+    n = len(ns)
+    joints, paws = len(msg.joint_names), len(msg.paw_names)
+    sizes = {'positions': (len(msg.positions), n * joints),
+             'paw_contacts': (len(msg.paw_contacts), n * paws),
+             'accelerations': (len(msg.accelerations), 3 * n)}
+    for name, (got, want) in sizes.items():
+        if got != want:
+            raise InputMessageError(f'sensor_batch: {got} {name} for {n} frames (want {want})')
+    return (batch_stamps(msg), np.asarray(msg.positions, dtype=float).reshape(n, joints),
+            np.asarray(msg.paw_contacts, dtype=bool).reshape(n, paws),
+            np.asarray(msg.accelerations, dtype=float).reshape(n, 3))
+
+
+def step_phase_batch_to_samples(msg: MessageLike) -> list[PhaseSample]:
+    """A StepPhaseBatch as one core PhaseSample per frame (the per-frame StepPhase's values)."""
+    stamps = batch_stamps(msg)
+    check_batch_stamps(batch_stamps_ns(msg), 'step_phase_batch')
+    n = len(stamps)
+    if not (len(msg.gait_ids) == len(msg.step_index) == len(msg.phase) == len(msg.step_start)
+            == n and len(msg.requested) == len(msg.executed) == 3 * n):
+        raise InputMessageError(f'step_phase_batch: arrays do not fit {n} frames')
+    r, e = msg.requested, msg.executed
+    return [PhaseSample(stamp=stamps[k], gait_id=msg.gait_ids[k],
+                        step_index=int(msg.step_index[k]), phase=float(msg.phase[k]),
+                        step_start=bool(msg.step_start[k]),
+                        requested=np.array(r[3 * k:3 * k + 3], dtype=float),
+                        executed=np.array(e[3 * k:3 * k + 3], dtype=float))
+            for k in range(n)]
+
+
+def joint_trajectory_to_commands(msg: JointTrajectory, joint_names: Sequence[str]
+                                 ) -> tuple[int, list[list[float]]]:
+    """A command batch: its header stamp (ns, the frame it answers first) and each point's
+    positions in ``joint_names`` order; InputMessageError for unknown or missing names,
+    points of another length, points not one frame apart, or non-finite targets."""
+    names = list(msg.joint_names)
+    if sorted(names) != sorted(joint_names) or len(set(names)) != len(names):
+        raise InputMessageError(f'joint_command_batch: joint names {names} are not '
+                                f'{list(joint_names)}')
+    if not msg.points:
+        raise InputMessageError('joint_command_batch: no points')
+    order = [names.index(n) for n in joint_names]
+    out = []
+    for k, pt in enumerate(msg.points):
+        if len(pt.positions) != len(names):
+            raise InputMessageError(f'joint_command_batch: point {k} has {len(pt.positions)} '
+                                    f'positions for {len(names)} joints')
+        offset = pt.time_from_start.sec * 1_000_000_000 + pt.time_from_start.nanosec
+        if offset != k * FRAME_NS:
+            raise InputMessageError(f'joint_command_batch: point {k} at {offset} ns, not '
+                                    f'{k * FRAME_NS} ns (one frame apart)')
+        q = [float(pt.positions[i]) for i in order]
+        if not all(math.isfinite(v) for v in q):
+            raise InputMessageError(f'joint_command_batch: point {k} has a non-finite target')
+        out.append(q)
+    return time_to_ns(msg.header.stamp), out
 
 
 # --- odometry and fitness (odometry_estimator, fitness_assessor) ----------------------------

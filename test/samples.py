@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 INTERFACES = ('GaitParameters', 'FootContacts', 'StepPhase', 'StepOdometry', 'FitnessReport',
-              'EvolutionStatus', 'FitnessProgress', 'BackSwitchEdge')
+              'EvolutionStatus', 'FitnessProgress', 'BackSwitchEdge', 'SensorBatch',
+              'StepPhaseBatch')
 
 
 def _twist(msg_twist, x: float, y: float, th: float):
@@ -72,6 +73,32 @@ def sample(name: str) -> Any:
     if name == 'BackSwitchEdge':
         b = m.BackSwitchEdge(pressed=True)
         b.header.stamp.sec, b.header.stamp.nanosec = 21, 56_000_000
+        return b
+    if name == 'SensorBatch':
+        from builtin_interfaces.msg import Time
+        s = m.SensorBatch()
+        s.header.stamp.sec, s.header.stamp.nanosec, s.header.frame_id = 10, 24_000_000, 'base_link'
+        s.stamps = [Time(sec=10, nanosec=k * 8_000_000) for k in range(4)]
+        s.joint_names = ['lf_rotator', 'lf_abductor']
+        s.positions = [0.5, -0.25, 0.51, -0.26, 0.52, -0.27, 0.53, -0.28]
+        s.paw_names = ['lh', 'rh']
+        s.paw_contacts = [True, False, True, True, False, True, False, False]
+        s.accelerations = [0.1, 0.2, 9.8] * 4
+        s.back_switch = [False, False, True, True]
+        s.truth_pose = [1.0, 2.0, 0.1, 1.0, 0.0, 0.0, 0.0] * 4
+        s.truth_twist = [0.3, 0.01, -0.02] * 4
+        return s
+    if name == 'StepPhaseBatch':
+        from builtin_interfaces.msg import Time
+        b = m.StepPhaseBatch()
+        b.header.stamp.sec = 12
+        b.stamps = [Time(sec=12, nanosec=k * 8_000_000) for k in range(3)]
+        b.gait_ids = ['run/g0/i1/a0', 'run/g0/i1/a0', 'run/g0/i2/a0']
+        b.step_index = [41, 41, 0]
+        b.phase = [0.875, 0.9375, 0.0]
+        b.step_start = [False, False, True]
+        b.requested = [0.6, 0.0, 0.0] * 3
+        b.executed = [0.31, 0.0, 0.05] * 3
         return b
     raise KeyError(name)
 

@@ -150,6 +150,9 @@ def _same(view, msg, path: str = '') -> None:
             _same(got, want, where + '.')
         elif isinstance(want, str):
             assert got == want, where
+        elif '/' in typ:              # a sequence of messages reads as their fields, flat
+            w = tuple(getattr(m, f) for m in want for f in m.get_fields_and_field_types())
+            assert tuple(got) == w, where
         else:
             w = tuple(want) if hasattr(want, '__len__') else (want,)
             g = tuple(got) if hasattr(got, '__len__') else (got,)
@@ -199,3 +202,64 @@ def test_reader_refuses_truncated_and_garbage_bytes() -> None:
                 reader.read(data[:n])
     with pytest.raises(CdrError, match='not little-endian CDR'):
         CdrReader(JointState, ('header.stamp',)).read(b'\x00\x00\x00\x00' + bytes(40))
+
+
+def test_sensor_batch_bytes_are_the_frames_and_read_back_field_for_field() -> None:
+    """BatchMessages.serialize of 4 simulated frames: rclpy reads the bytes as a SensorBatch
+    with each frame's stamp, angles, switches, accelerations, back switch and ground truth in
+    frame order; the raw reader (stamps as a Time[] sequence) and sensor_batch_frames give the
+    same arrays, and a shorter batch gets its own template."""
+    from aibo_gait_ros.conversions import (SENSOR_BATCH_FIELDS, BatchMessages, batch_stamps,
+                                           batch_stamps_ns, sensor_batch_frames)
+    from aibo_gait_ros.core.sim import AiboSim, standing_pose
+    from aibo_gait_ros.core.robot.config import load_robot
+    from aibo_gait_ros.msg import SensorBatch
+    robot = load_robot('ers7')
+    sim = AiboSim(robot, seed=3)
+    sim.reset(standing_pose(robot))
+    frames = [sim.step(standing_pose(robot)) for _ in range(4)]
+    stamps = [float_to_stamp(10.0 + f.stamp) for f in frames]
+    out = BatchMessages(joint_names=JOINT_NAMES, legs=LEGS)
+    msg = deserialize_message(out.serialize(frames, stamps), SensorBatch)
+    assert [(s.sec, s.nanosec) for s in msg.stamps] == [(s.sec, s.nanosec) for s in stamps]
+    assert msg.header.stamp == stamps[-1]
+    assert list(msg.positions) == [v for f in frames for v in f.joint_positions.tolist()]
+    assert list(msg.paw_contacts) == [bool(c) for f in frames for c in f.paw_contacts]
+    assert list(msg.truth_twist) == [v for f in frames for v in f.truth.twist.tolist()]
+    view = CdrReader(SensorBatch, SENSOR_BATCH_FIELDS).read(out.serialize(frames, stamps))
+    assert batch_stamps_ns(view) == batch_stamps_ns(msg)
+    assert batch_stamps(view) == [s.sec + s.nanosec * 1e-9 for s in stamps]
+    t, q, c, a = sensor_batch_frames(view)
+    np.testing.assert_array_equal(q, np.array([f.joint_positions for f in frames]))
+    np.testing.assert_array_equal(c, np.array([f.paw_contacts for f in frames]))
+    np.testing.assert_array_equal(a, np.array([f.acceleration for f in frames]))
+    short = deserialize_message(out.serialize(frames[:1], stamps[:1]), SensorBatch)
+    assert len(short.stamps) == 1 and len(short.positions) == 12
+
+
+def test_command_and_phase_batches_round_trip() -> None:
+    """EngineMessages.command_batch: a JointTrajectory whose point k is frame k's targets at
+    time_from_start k × 8 ms, read back by joint_trajectory_to_commands; phase_batch: each
+    frame's StepPhase values, read back by step_phase_batch_to_samples."""
+    from trajectory_msgs.msg import JointTrajectory
+
+    from aibo_gait_ros.conversions import (joint_trajectory_to_commands,
+                                           step_phase_batch_to_samples)
+    from aibo_gait_ros.msg import StepPhaseBatch
+    eng = EngineMessages(JOINT_NAMES)
+    targets = [[0.01 * k + 0.1 * i for i in range(12)] for k in range(3)]
+    stamp = float_to_stamp(12.5)
+    msg = deserialize_message(eng.command_batch(targets, stamp=stamp), JointTrajectory)
+    first, qs = joint_trajectory_to_commands(msg, JOINT_NAMES)
+    assert first == 12_500_000_000 and qs == targets
+    assert [p.time_from_start.nanosec for p in msg.points] == [0, 8_000_000, 16_000_000]
+    outs = [SimpleNamespace(gait_id='g' * (k + 1), step_index=k, phase=0.25 * k,
+                            step_start=k == 0, requested=(0.6, 0.0, 0.1 * k),
+                            executed=(0.3, 0.0, 0.05 * k)) for k in range(3)]
+    stamps = [float_to_stamp(12.5 + 0.008 * k) for k in range(3)]
+    samples = step_phase_batch_to_samples(
+        deserialize_message(eng.phase_batch(outs, stamps), StepPhaseBatch))
+    assert [s.gait_id for s in samples] == ['g', 'gg', 'ggg']
+    assert [s.step_start for s in samples] == [True, False, False]
+    assert [s.stamp for s in samples] == [t.sec + t.nanosec * 1e-9 for t in stamps]
+    np.testing.assert_array_equal(samples[2].requested, (0.6, 0.0, 0.2))

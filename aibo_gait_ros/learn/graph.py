@@ -93,6 +93,8 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             # longer than the engine's hold for the next gait (4 s): while it waits for the
             # evolution manager, sim time must not move on
             'lockstep_timeout': 5.0,
+            # the batched frame protocol; the per-frame topics for the nodes that read them
+            'batch_frames': opts.batch_frames, 'publish_frames': True,
             # accelerated: as often as the requester's timer needs the clock; the back
             # switch on every change (and once a second), not every frame
             **({'clock_period': 1.0 / REQUEST_RATE, 'back_switch_period': 1.0}
@@ -102,6 +104,7 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             **executor, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
             'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
             'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
+            'batch_frames': opts.batch_frames, 'publish_frames': True,
             # the start-up gate (nodes/startup.StartGate): sim time starts once the odometry
             # estimator and the assessor, connected, subscribe to step_phase
             **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}

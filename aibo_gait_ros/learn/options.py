@@ -72,6 +72,9 @@ class LearnOptions:
     restart_every: int = _opt(4, "optimizer paper: every N generations a new evolution run is "
                               "mutated from the best gait so far, the paper's battery change "
                               '(0: never)', metavar='N')
+    batch_frames: int = _opt(4, 'frames per batch between the sensor bridge and the walking '
+                             'engine (the OPEN-R buffer of four 8 ms frames; 1: every frame on '
+                             'its own)', metavar='N')
     executor: str = _opt('events', "the robot nodes' rclpy executor: events (rclpy's "
                          'EventsExecutor) needs about half the CPU per sim second of '
                          'single_threaded', choices=EXECUTORS)
@@ -92,9 +95,12 @@ class LearnOptions:
                 raise ValueError(f'{f.name} must be one of {names}, '
                                  f'got {getattr(self, f.name)!r}')
         for name, low in (('max_evaluations', 1), ('robots', 1), ('population_size', 1),
+                          ('batch_frames', 1),
                           ('restart_every', 0), ('final_repeats', 1), ('seed', 0)):
             if getattr(self, name) < low:
                 raise ValueError(f'{name} must be >= {low}, got {getattr(self, name)}')
+        if self.batch_frames > 16:
+            raise ValueError(f'batch_frames must be <= 16, got {self.batch_frames}')
         if not 0.0 <= self.handoff_delay <= 60.0:
             raise ValueError(f'handoff_delay must be in [0, 60] s, got {self.handoff_delay}')
         if not self.fitness_odometry:

@@ -36,8 +36,11 @@ class Param:
     high: float | None = None
     #: the valid values of a string parameter
     choices: Sequence[str] = ()
-    #: a default computed from the values declared before this parameter
+    #: a default computed from the values declared before this parameter, its type and what
+    #: the docstring says of it
     default_from: Callable[[Mapping[str, Any]], Any] | None = None
+    kind: str = 'str'
+    default_text: str = 'per robot'
 
     def descriptor(self, default: Any) -> ParameterDescriptor:
         text = self.description
@@ -93,8 +96,8 @@ def document(params: Sequence[Param], indent: str = '        ') -> str:
     """The "Parameters:" entries of a class docstring: ``name (type, default): description``."""
     lines = []
     for p in params:
-        default = 'per robot' if p.default_from is not None else repr(p.default)
-        kind = type(p.default).__name__ if p.default is not None else 'str'
+        default = p.default_text if p.default_from is not None else repr(p.default)
+        kind = type(p.default).__name__ if p.default is not None else p.kind
         if isinstance(p.default, list):
             kind = f'{type(p.default[0]).__name__ if p.default else "str"}[]'
         text = p.description + (f' One of: {", ".join(p.choices)}.' if p.choices else '')

@@ -11,17 +11,21 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
+from builtin_interfaces.msg import Time
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 
-from aibo_gait_ros.conversions import (JOINT_STATE_FIELDS, FrameMessages, float_to_stamp,
-                                       time_to_ns)
+from aibo_gait_ros.conversions import (JOINT_STATE_FIELDS, BatchMessages, FrameMessages,
+                                       InputMessageError, float_to_stamp,
+                                       joint_trajectory_to_commands, time_to_ns)
 from aibo_gait_ros.core.bridge.backends import BACKENDS, backend_spec
 from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, EdgeDetector,
                                               LockStep)
+from aibo_gait_ros.core.robot.backend import SensorFrame
 from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.robot.joints import JointCommandError, validate_command
-from aibo_gait_ros.msg import BackSwitchEdge, FootContacts
+from aibo_gait_ros.msg import BackSwitchEdge, FootContacts, SensorBatch
+from trajectory_msgs.msg import JointTrajectory
 from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
 from aibo_gait_ros.nodes.parameters import Param, declare, documented, from_fields
 
@@ -49,6 +53,15 @@ PARAMETERS = (
     Param('back_switch_period', 0.0,
           's of sim time between back_switch messages while the switch does not change; every '
           'change is published at once; 0: every frame', 0.0, 3600.0),
+    Param('batch_frames', 4,
+          'frames per sensor_batch (OPEN-R delivers four 8 ms frames every 32 ms): a batch '
+          'ends early at a back-switch edge and wherever the engine answered fewer frames; '
+          '1: every frame on its own', 1, 16),
+    Param('publish_frames', None,
+          'also publish the standard per-frame topics (joint_states, foot_contacts, imu, '
+          'back_switch, ground_truth/odom) for other stacks; default: in realtime mode only',
+          default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
+          default_text='realtime mode'),
     Param('reset_on_first_command', True,
           'restart the robot standing in the first commanded pose, so the gait starts from its '
           'own posture'),
@@ -106,6 +119,10 @@ class SensorBridge(Node):
         self.block_since: float | None = None     # steady time a pause call began to hold sim
         self.deferred = False                     # the answering command came while held
         self.reset_on_first = bool(v['reset_on_first_command'])
+        self.batch_frames = int(v['batch_frames'])
+        self.publish_frames = bool(v['publish_frames'])
+        self.queue: deque[np.ndarray] = deque()   # commands of the frames to come, in order
+        self.pending: list[tuple[SensorFrame, Time]] = []   # stepped, not yet in a batch
         self.backend = spec.create(self.robot, options, seed)
         self.frame = self.backend.reset()
 
@@ -123,10 +140,15 @@ class SensorBridge(Node):
         }
         self.frame_msgs = FrameMessages(joint_names=JOINT_NAMES, legs=LEGS,
                                         ground_truth=self.publish_truth)
+        self.batch_pub = self.create_publisher(SensorBatch, 'sensor_batch', reliable_qos(depth))
+        self.batch_msgs = BatchMessages(joint_names=JOINT_NAMES, legs=LEGS,
+                                        ground_truth=self.publish_truth)
         self.clock_pub = (self.create_publisher(ClockMsg, 'clock', reliable_qos(10))
                           if self.mode == 'accelerated' else None)
         subscribe_fields(self, JointState, 'joint_commands', self._on_command, reliable_qos(10),
                          JOINT_STATE_FIELDS)
+        self.create_subscription(JointTrajectory, 'joint_command_batch', self._on_command_batch,
+                                 reliable_qos(10))
         self.edge_pub = self.create_publisher(BackSwitchEdge, 'back_switch/edge', reliable_qos(10))
         self.pause_client = self.create_client(SetBool, 'fitness_assessor/pause')
         self.pause_queue: deque[bool] = deque()
@@ -145,7 +167,8 @@ class SensorBridge(Node):
         self.create_timer(0.2, self._service_pause_queue, clock=self.steady)
         if self.mode == 'accelerated':
             self.create_timer(0.005, self._check_lockstep, clock=self.steady)
-            self._publish(self.frame)
+            self._record(self.frame)
+            self._wait_for_answer()
         else:
             self.create_timer(FRAME_DT, self._realtime_tick, clock=self.steady)
         self.get_logger().info(
@@ -154,9 +177,11 @@ class SensorBridge(Node):
 
     # -- frames ----------------------------------------------------------------------------
 
-    def _publish(self, frame) -> None:
+    def _record(self, frame: SensorFrame) -> bool:
+        """A frame stepped: its clock and per-frame messages out, kept for the next batch.
+        True if the back switch changed in it (the batch ends there)."""
         if not frame.alive:
-            return                            # a powered-off robot sends nothing
+            return False                      # a powered-off robot sends nothing
         # Accelerated: the frame's sim time (the robot's clock); real time: the node clock.
         sim_t = frame.stamp + self.offset
         stamp = (float_to_stamp(sim_t) if self.mode == 'accelerated'
@@ -166,33 +191,44 @@ class SensorBridge(Node):
                                            or sim_t < self.next_clock - self.clock_period):
             self.clock_pub.publish(self.frame_msgs.clock(stamp))
             self.next_clock = sim_t + self.clock_period - 1e-9
-        msgs = self.frame_msgs.serialize(frame, stamp=stamp)
-        pressed = bool(frame.back_switch)
-        if pressed == self.last_switch and sim_t < self.next_switch:
-            del msgs['back_switch']
-        else:
-            self.last_switch = pressed
-            self.next_switch = sim_t + self.switch_period - 1e-9
-        for topic, msg in msgs.items():
-            self.pubs[topic].publish(msg)
-        edge = self.switch.update(frame.back_switch)
-        if edge is not None:
-            # the edge's stamp (the robot's clock), as the assessor logs it
-            self.get_logger().info(f'back switch {"pressed" if edge else "released"} '
-                                   f'at {sim_t:.3f} s')
-            self.edge_pub.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=edge))
-            self.pause_queue.append(edge)
-            if self.mode == 'accelerated' and self.pause_wait > 0 and self.block_since is None:
-                self.block_since = self.steady.now().nanoseconds * 1e-9
-            self._service_pause_queue()
+        if self.publish_frames:
+            msgs = self.frame_msgs.serialize(frame, stamp=stamp)
+            pressed = bool(frame.back_switch)
+            if pressed == self.last_switch and sim_t < self.next_switch:
+                del msgs['back_switch']
+            else:
+                self.last_switch = pressed
+                self.next_switch = sim_t + self.switch_period - 1e-9
+            for topic, msg in msgs.items():
+                self.pubs[topic].publish(msg)
+        self.pending.append((frame, stamp))
         self.frames += 1
-        if self.mode == 'accelerated':
-            self.lock.published(sim_t, self.steady.now().nanoseconds * 1e-9)
+        edge = self.switch.update(frame.back_switch)
+        if edge is None:
+            return False
+        # the edge's stamp (the robot's clock), as the assessor logs it; the batch up to it goes
+        # out first, so that every frame stamped up to the edge is published before the pause
+        self._flush()
+        self.get_logger().info(f'back switch {"pressed" if edge else "released"} '
+                               f'at {sim_t:.3f} s')
+        self.edge_pub.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=edge))
+        self.pause_queue.append(edge)
+        if self.mode == 'accelerated' and self.pause_wait > 0 and self.block_since is None:
+            self.block_since = self.steady.now().nanoseconds * 1e-9
+        self._service_pause_queue()
+        return True
 
-    def _advance(self) -> None:
-        """One 8 ms frame with the held command; while powered off, at wall-clock pace."""
-        self.lock.advanced()
-        command = self.held if self.held is not None else self.frame.joint_positions
+    def _flush(self) -> None:
+        """The frames stepped since the last batch, as one sensor_batch."""
+        if not self.pending:
+            return
+        frames = [f for f, _ in self.pending]
+        stamps = [s for _, s in self.pending]
+        self.pending = []
+        self.batch_pub.publish(self.batch_msgs.serialize(frames, stamps))
+
+    def _step(self, command) -> SensorFrame:
+        """One 8 ms frame with ``command``; while powered off, at wall-clock pace."""
         self.frame = self.backend.step(np.asarray(command, dtype=float))
         if not self.frame.alive and self.mode == 'accelerated':
             # Sim time stops for the world outside: step on at real-time pace, silently,
@@ -200,39 +236,103 @@ class SensorBridge(Node):
             while not self.frame.alive:
                 time.sleep(FRAME_DT)
                 self.frame = self.backend.step(np.asarray(command, dtype=float))
-        self._publish(self.frame)
+        return self.frame
+
+    def _wait_for_answer(self) -> None:
+        """The last frame published waits for the engine's answer (lock-step)."""
+        self._flush()
+        self.lock.published(self.last_sim_t, self.steady.now().nanoseconds * 1e-9)
+
+    def _advance(self) -> None:
+        """One frame with the held command (no answer in time, or the free run before the
+        engine's first one), published on its own."""
+        self.lock.advanced()
+        command = self.held if self.held is not None else self.frame.joint_positions
+        self._record(self._step(command))
+        if self.mode == 'accelerated':
+            self._wait_for_answer()
+
+    def _run(self) -> None:
+        """Accelerated mode: step the commands the engine gave, frame by frame, until they run
+        out (then wait for its next answer) or a back-switch edge holds sim time for the pause."""
+        while self.queue:
+            if self._held_for_pause():
+                return                        # the rest waits for fitness_assessor/pause
+            self.held = self.queue.popleft()
+            edge = self._record(self._step(self.held))
+            if len(self.pending) >= self.batch_frames:
+                self._flush()
+            if edge and self.queue and self._held_for_pause():
+                return
+        self._wait_for_answer()
+
+    def _take(self, first_ns: int, commands: list[np.ndarray]) -> None:
+        """Commands of the frames from ``first_ns`` on: the first command restarts the robot in
+        its pose; an answer to the frame waited for runs; any other is stale."""
+        if not self.started and self.reset_on_first:
+            # The robot restarts (physics and noise reseeded) while the clock goes on
+            # from where the free run left it: sim time never jumps back, and the
+            # restarted robot's stamps are START_TIME + its own time in every run (the
+            # same floating-point stamps: bit-identical replays).
+            self.offset = max(START_TIME, self.last_sim_t + FRAME_DT)
+            self.frame = self.backend.reset(commands[0])
+            self.started = True
+            self.held = commands[0]
+            self.get_logger().info('first command: robot restarted in its pose')
+            if self.mode == 'accelerated':
+                self.lock.advanced()
+                self._record(self.frame)
+                self._wait_for_answer()
+            return
+        self.started = True
+        if self.mode != 'accelerated':
+            self.held = commands[0]
+            self.queue = deque(commands[1:])
+            return
+        if not self.lock.answers(first_ns):
+            return                            # stale: that frame is already stepped
+        self.lock.advanced()
+        self.queue = deque(commands)
+        if self._held_for_pause():
+            self.deferred = True
+        else:
+            self._run()
 
     def _on_command(self, msg: JointState) -> None:
+        """A per-frame command (another engine's): one command for the frame it answers."""
         try:
             q = validate_command(msg.name, msg.position, self.robot)
         except JointCommandError as exc:
             self.rejected += 1
             self._warn_once_per_second(f'rejected: {exc} (holding the last valid command)')
             q = None
-        if q is not None:
-            if not self.started and self.reset_on_first:
-                # The robot restarts (physics and noise reseeded) while the clock goes on
-                # from where the free run left it: sim time never jumps back, and the
-                # restarted robot's stamps are START_TIME + its own time in every run (the
-                # same floating-point stamps: bit-identical replays).
-                self.offset = max(START_TIME, self.last_sim_t + FRAME_DT)
-                self.frame = self.backend.reset(q)
-                self.started = True
-                self.held = q
-                self.get_logger().info('first command: robot restarted in its pose')
-                if self.mode == 'accelerated':
-                    self.lock.advanced()
-                    self._publish(self.frame)
-                return
-            self.started = True
-            self.held = q
-        if self.mode == 'accelerated':
-            ns = time_to_ns(msg.header.stamp)
-            if self.lock.answers(ns):
-                if self._held_for_pause():
-                    self.deferred = True
-                else:
-                    self._advance()
+        self._answer(time_to_ns(msg.header.stamp), None if q is None else [q])
+
+    def _on_command_batch(self, msg: JointTrajectory) -> None:
+        """A command batch: the targets of the frame it answers and of the frames after it."""
+        try:
+            first_ns, points = joint_trajectory_to_commands(msg, JOINT_NAMES)
+            commands = [validate_command(JOINT_NAMES, q, self.robot) for q in points]
+        except (InputMessageError, JointCommandError) as exc:
+            self.rejected += 1
+            self._warn_once_per_second(f'rejected a command batch: {exc} (holding the last '
+                                       f'valid command)')
+            self._answer(time_to_ns(msg.header.stamp), None)
+            return
+        self._answer(first_ns, commands)
+
+    def _answer(self, first_ns: int, commands: list[np.ndarray] | None) -> None:
+        if commands is not None:
+            self._take(first_ns, commands)
+        elif self.mode == 'accelerated' and self.lock.answers(first_ns):
+            # a refused answer still answers its frame: one frame with the held command
+            self.lock.advanced()
+            self.queue = deque([self.held if self.held is not None
+                                else self.frame.joint_positions])
+            if self._held_for_pause():
+                self.deferred = True
+            else:
+                self._run()
 
     def _held_for_pause(self) -> bool:
         """True while sim time waits for fitness_assessor/pause to answer an edge."""
@@ -267,19 +367,27 @@ class SensorBridge(Node):
             if self.last_sim_t + FRAME_DT < START_TIME - 1.0:
                 self._advance()
             else:
-                self._publish(self.frame)
+                self._record(self.frame)
+                self._wait_for_answer()
             return
         if self._held_for_pause():
             self.lock.since = self.steady.now().nanoseconds * 1e-9   # no timeout while held
             return
-        if self.deferred:
+        if self.deferred or (self.queue and self.lock.waiting_ns is None):
             self.deferred = False
-            self._advance()
+            self._run()
         elif self.lock.timed_out(self.steady.now().nanoseconds * 1e-9):
             self._advance()
 
     def _realtime_tick(self) -> None:
-        self._advance()
+        """Realtime mode: a frame every 8 ms with the next command given (else the held one);
+        a batch every batch_frames frames."""
+        if self.queue:
+            self.held = self.queue.popleft()
+        command = self.held if self.held is not None else self.frame.joint_positions
+        self._record(self._step(command))
+        if len(self.pending) >= self.batch_frames:
+            self._flush()
 
     # -- pause service ---------------------------------------------------------------------
 
@@ -295,9 +403,9 @@ class SensorBridge(Node):
                 self.get_logger().info(f'fitness_assessor/pause({value}) done')
                 if not self.pause_queue and self.block_since is not None:
                     self.block_since = None
-                    if self.deferred:
+                    if self.deferred or self.queue:
                         self.deferred = False
-                        self._advance()
+                        self._run()
             else:
                 self.get_logger().warning(f'fitness_assessor/pause({value}) failed: {exc}; retrying')
         if not self.pause_queue:

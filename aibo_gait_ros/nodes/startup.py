@@ -96,13 +96,20 @@ class StartGate:
             self._on_open()
 
 
-def has_readers(node: Node, writer, names: Sequence[str]) -> bool:
+def has_readers(node: Node, writer: Any, names: Sequence[str]) -> bool:
     """True once the nodes called ``names`` subscribe to ``writer``'s topic and the writer has
     matched every subscription the graph shows on it. Names, not a count: others may listen
-    too (``aibo-gait learn``'s progress monitor reads ``step_phase``)."""
-    infos = node.get_subscriptions_info_by_topic(writer.topic_name)
-    return (set(names) <= {i.node_name for i in infos}
-            and writer.get_subscription_count() >= len(infos))
+    too (``aibo-gait learn``'s progress monitor reads the step phase). ``writer`` may be
+    several writers of one stream (the step phase per frame and in batches): each named node
+    reads one of their topics, and each writer has matched every reader of its own."""
+    writers = writer if isinstance(writer, (list, tuple)) else (writer,)
+    seen: set[str] = set()
+    for w in writers:
+        infos = node.get_subscriptions_info_by_topic(w.topic_name)
+        if w.get_subscription_count() < len(infos):
+            return False
+        seen |= {i.node_name for i in infos}
+    return set(names) <= seen
 
 
 def subscribe_when_connected(node: Node, msg_type, topic: str, callback, qos, *, writer,

@@ -11,8 +11,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from aibo_gait_ros.conversions import (STAMP_FIELDS, EngineMessages, float_to_stamp,
-                                       msg_to_gait, time_to_ns, twist_to_array)
+from aibo_gait_ros.conversions import (BATCH_STAMP_FIELDS, FRAME_NS, EngineMessages,
+                                       InputMessageError, batch_stamps_ns, check_batch_stamps,
+                                       float_to_stamp, msg_to_gait, ns_to_stamp, time_to_ns,
+                                       twist_to_array)
 from aibo_gait_ros.core.bridge.pacing import CLOCK_MODES
 from aibo_gait_ros.core.engine.gait_table import load_gait_table
 from aibo_gait_ros.core.engine.handoff import Handoff
@@ -21,7 +23,9 @@ from aibo_gait_ros.core.errors import GaitParameterError
 from aibo_gait_ros.core.paths import default_gait
 from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.schema import load_gait
-from aibo_gait_ros.msg import FitnessProgress, FitnessReport, GaitParameters, StepPhase
+from aibo_gait_ros.msg import (FitnessProgress, FitnessReport, GaitParameters, SensorBatch,
+                               StepPhase, StepPhaseBatch)
+from trajectory_msgs.msg import JointTrajectory
 from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
                                         subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
@@ -61,6 +65,15 @@ PARAMETERS = (
           's on the steady clock after which a hold gives up and walks on (without a next gait: '
           "with the current one; without the assessor's progress: without waiting for it)",
           0.0, 3600.0),
+    Param('batch_frames', 4,
+          'accelerated mode: frames answered per sensor_batch (the OPEN-R buffer of four 8 ms '
+          'frames): the commands for the batch\'s last frame and the frames after it, fewer '
+          'where a hold or start_time stops them; 1: every frame on its own', 1, 16),
+    Param('publish_frames', None,
+          'also publish step_phase for every frame (for other stacks); default: in realtime '
+          'mode only (the learn graph reads step_phase_batch)',
+          default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
+          default_text='realtime mode'),
     Param('start_time', 0.0,
           "accelerated mode: frames stamped before this sim time (s) are answered with the first "
           "frame's joint targets without advancing the gait or publishing step_phase (the learn "
@@ -77,9 +90,13 @@ class WalkingEngineNode(Node):
         {PARAMETERS}
 
     Publishes:
-        joint_commands (sensor_msgs/JointState): 12 joint targets, rad.
-        step_phase (aibo_gait_ros/StepPhase): every frame: gait id, step index, phase, step start,
-            the request as asked and as executed.
+        joint_command_batch (trajectory_msgs/JointTrajectory): accelerated mode: the answer to a
+            sensor_batch ending at frame t: the 12 joint targets (rad) of frames t, t + 8 ms, ...
+            (one point each, time_from_start k × 8 ms), header.stamp t.
+        step_phase_batch (aibo_gait_ros/StepPhaseBatch): the step clock of those frames: gait
+            id, step index, phase, step start, the request as asked and as executed.
+        joint_commands (sensor_msgs/JointState): realtime mode: 12 joint targets every 8 ms.
+        step_phase (aibo_gait_ros/StepPhase): every frame, with publish_frames (realtime mode).
 
     Subscribes:
         cmd_vel (geometry_msgs/Twist): requested motion, m/s and rad/s, body frame.
@@ -88,7 +105,8 @@ class WalkingEngineNode(Node):
             it takes over at the next step start at or after its header stamp (node clock;
             a zero stamp: the next step start), so that a learning run switches gaits at the
             same sim time in every run.
-        joint_states (sensor_msgs/JointState): accelerated mode only: the frames to answer.
+        sensor_batch (aibo_gait_ros/SensorBatch): accelerated mode: the frames to answer (only
+            their stamps are read).
         fitness (aibo_gait_ros/FitnessReport), fitness/progress (aibo_gait_ros/FitnessProgress):
             with hold_for_next_gait only.
     """
@@ -109,20 +127,30 @@ class WalkingEngineNode(Node):
         accelerated = self.mode == 'accelerated'
         self.wait_gait = bool(v['wait_for_gait']) and accelerated
         self.wait_cmd = bool(v['wait_for_cmd_vel']) and accelerated
-        self.handoff: Handoff[JointState] = Handoff(
+        self.batch_frames = int(v['batch_frames'])
+        self.publish_frames = bool(v['publish_frames'])
+        self.answered_ns = -1                # the newest frame answered (accelerated mode)
+        self.handoff: Handoff[int] = Handoff(
             gait.gait_id, hold=bool(v['hold_for_next_gait']) and accelerated,
             handoff_ns=int(round(float(v['handoff_delay']) * 1e9)),
             hold_timeout=float(v['hold_timeout']))
         self._first_targets = None          # before start_time: the first frame's targets
 
-        self.cmd_pub = self.create_publisher(JointState, 'joint_commands', reliable_qos(10))
+        # accelerated: command batches answering sensor batches; realtime: a command a frame
+        self.cmd_pub = (self.create_publisher(JointTrajectory, 'joint_command_batch',
+                                              reliable_qos(10)) if accelerated else
+                        self.create_publisher(JointState, 'joint_commands', reliable_qos(10)))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
-        self.phase_pub = self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
-        self.out_msgs = EngineMessages(JOINT_NAMES)     # both published as CDR bytes
+        self.phase_pub = self.create_publisher(StepPhaseBatch, 'step_phase_batch',
+                                               reliable_qos(250))
+        self.frame_phase_pub = (self.create_publisher(StepPhase, 'step_phase', reliable_qos(250))
+                                if self.publish_frames else None)
+        self.out_msgs = EngineMessages(JOINT_NAMES)     # published as CDR bytes
         self.start_ns = int(round(float(v['start_time']) * 1e9))
         names = readers(v)
+        writers = [self.phase_pub] + ([self.frame_phase_pub] if self.frame_phase_pub else [])
         self.gate = (StartGate(self, {f'step_phase read by {", ".join(names)}':
-                                      partial(has_readers, self, self.phase_pub, names)})
+                                      partial(has_readers, self, writers, names)})
                      if names and accelerated else None)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, 10)
         self.create_subscription(GaitParameters, 'gait_parameters', self._on_gait, latched_qos())
@@ -133,8 +161,8 @@ class WalkingEngineNode(Node):
                                      latched_qos())
             self.create_timer(0.05, self._check_hold, clock=self.steady)
         if accelerated:
-            subscribe_fields(self, JointState, 'joint_states', self._on_frame, reliable_qos(10),
-                             STAMP_FIELDS)
+            subscribe_fields(self, SensorBatch, 'sensor_batch', self._on_batch, reliable_qos(10),
+                             BATCH_STAMP_FIELDS)
         else:
             self.create_timer(FRAME_DT, self._on_timer, clock=self.steady)
         self.get_logger().info(f'{self.robot.name}: gait {gait.gait_id} from {path}, '
@@ -188,9 +216,9 @@ class WalkingEngineNode(Node):
         self._release_hold()
 
     def _release_hold(self) -> None:
-        frame = self.handoff.release()
-        if frame is not None:
-            self._step(frame.header.stamp)
+        frame_ns = self.handoff.release()
+        if frame_ns is not None:
+            self._answer(frame_ns)
 
     def _check_hold(self) -> None:
         h = self.handoff
@@ -206,8 +234,9 @@ class WalkingEngineNode(Node):
         if given_up is not None:
             self._release_hold()
 
-    def _step(self, stamp) -> None:
-        for gait in self.handoff.due(time_to_ns(stamp)):
+    def _step(self, now_ns: int):
+        """One frame of the engine: the gaits due take over, the request, the gait table."""
+        for gait in self.handoff.due(now_ns):
             self.engine.set_gait(gait)              # takes over at the next step start
         if self.cmd_timeout > 0 and self.last_cmd_time is not None:
             age = (self.get_clock().now() - self.last_cmd_time).nanoseconds * 1e-9
@@ -216,23 +245,52 @@ class WalkingEngineNode(Node):
         out = self.engine.step()
         if self.table is not None and out.step_start:
             self.engine.set_gait(self.table.gait_for(self.request))
-        self.cmd_pub.publish(self.out_msgs.command(out.joint_targets, stamp=stamp))
-        self.phase_pub.publish(self.out_msgs.phase(out, stamp=stamp))
+        return out
 
-    def _on_frame(self, msg: JointState) -> None:
-        # Lock-step: the answer to frame t carries stamp t (docs/design.md).
+    def _on_batch(self, msg: SensorBatch) -> None:
+        """Lock-step (docs/design.md): a sensor batch ending at frame t is answered with the
+        commands of t and the batch_frames − 1 frames after it."""
         if self.wait_gait or self.wait_cmd or (self.gate is not None and not self.gate.is_open):
             return
-        ns = time_to_ns(msg.header.stamp)
-        if ns < self.start_ns:
-            self._answer_before_start(msg.header.stamp, ns)
+        try:
+            stamps = batch_stamps_ns(msg)
+            check_batch_stamps(stamps, 'sensor_batch')
+        except InputMessageError as exc:
+            self.get_logger().warning(f'ignored a sensor batch: {exc}', throttle_duration_sec=1.0)
             return
-        if not self.handoff.may_step(ns):
-            self.handoff.hold_frame(msg, ns, self.steady.now().nanoseconds * 1e-9)
-            return
-        self._step(msg.header.stamp)
+        self._answer(stamps[-1])
 
-    def _answer_before_start(self, stamp, now_ns: int) -> None:
+    def _answer(self, first_ns: int) -> None:
+        """Commands for frame ``first_ns`` and the frames after it, up to batch_frames, a hold
+        or start_time; nothing for a frame already answered (the bridge holds its command)."""
+        if first_ns <= self.answered_ns:
+            return
+        if first_ns < self.start_ns:
+            self._answer_before_start(first_ns)
+            return
+        stamps, targets, outs = [], [], []
+        for k in range(self.batch_frames):
+            ns = first_ns + k * FRAME_NS
+            if ns < self.start_ns:
+                break
+            if not self.handoff.may_step(ns):
+                if k == 0:
+                    self.handoff.hold_frame(ns, ns, self.steady.now().nanoseconds * 1e-9)
+                break
+            out = self._step(ns)
+            stamps.append(ns_to_stamp(ns))
+            targets.append(out.joint_targets)
+            outs.append(out)
+        if not outs:
+            return
+        self.answered_ns = first_ns + (len(outs) - 1) * FRAME_NS
+        self.cmd_pub.publish(self.out_msgs.command_batch(targets, stamp=stamps[0]))
+        self.phase_pub.publish(self.out_msgs.phase_batch(outs, stamps))
+        if self.frame_phase_pub is not None:
+            for out, stamp in zip(outs, stamps):
+                self.frame_phase_pub.publish(self.out_msgs.phase(out, stamp=stamp))
+
+    def _answer_before_start(self, now_ns: int) -> None:
         """The first frame's targets, computed on a copy of the engine (its gait clock has not
         started) once per request and gait set: a new cmd_vel or gait computes them anew."""
         if self._first_targets is None:
@@ -242,10 +300,19 @@ class WalkingEngineNode(Node):
                     first.set_gait(gait)
             self._first_targets = first.step().joint_targets
         self.handoff.last_frame_ns = now_ns
-        self.cmd_pub.publish(self.out_msgs.command(self._first_targets, stamp=stamp))
+        self.answered_ns = now_ns
+        self.cmd_pub.publish(self.out_msgs.command_batch([self._first_targets],
+                                                         stamp=ns_to_stamp(now_ns)))
 
     def _on_timer(self) -> None:
-        self._step(float_to_stamp(self.get_clock().now().nanoseconds * 1e-9))
+        """Realtime mode: a frame on the engine's own 8 ms timer."""
+        now_ns = self.get_clock().now().nanoseconds
+        stamp = float_to_stamp(now_ns * 1e-9)
+        out = self._step(time_to_ns(stamp))
+        self.cmd_pub.publish(self.out_msgs.command(out.joint_targets, stamp=stamp))
+        self.phase_pub.publish(self.out_msgs.phase_batch([out], [stamp]))
+        if self.frame_phase_pub is not None:
+            self.frame_phase_pub.publish(self.out_msgs.phase(out, stamp=stamp))
 
 
 def main(args=None) -> int:

@@ -14,6 +14,8 @@
     publish_ground_truth: true
     clock_period: 0.0
     back_switch_period: 0.0
+    batch_frames: 4
+    publish_frames: false
     reset_on_first_command: true
     noise: true
     field_protocol: true

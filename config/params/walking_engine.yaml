@@ -15,5 +15,7 @@
     hold_for_next_gait: false
     handoff_delay: 1.0
     hold_timeout: 4.0
+    batch_frames: 4
+    publish_frames: false
     start_time: 0.0
     wait_for_readers: ['']

@@ -47,7 +47,8 @@ def test_accelerated_lockstep_frames_8ms_apart(ros, start_node):
     """Frames come 8 ms of sim time apart, with the clock, and only as fast as answered."""
     robot = load_robot('ers7')
     bridge = start_node('sensor_bridge', ros_args=['-p', 'field_protocol:=false',
-                                                   '-p', 'lockstep_timeout:=3.0'])
+                                                   '-p', 'lockstep_timeout:=3.0',
+                                                   '-p', 'publish_frames:=true'])
     a = Answerer(ros, standing_pose(robot))
     # The bridge's first frame may be published before we subscribed: then it waits for
     # the 3 s timeout once, and from then on runs in lock-step with our answers.
@@ -74,7 +75,7 @@ def test_bad_commands_rejected_last_valid_held(ros, start_node):
     pose = standing_pose(robot)
     bridge = start_node('sensor_bridge', ros_args=['-p', 'field_protocol:=false',
                                                    '-p', 'lockstep_timeout:=3.0',
-                                                   '-p', 'noise:=false'])
+                                                   '-p', 'noise:=false', '-p', 'publish_frames:=true'])
     a = Answerer(ros, pose)
     assert ros.spin_until(lambda: len(a.frames) >= 100, 30.0), bridge.output()
     far = pose + 0.4                                   # where a wrongly accepted command leads
@@ -107,7 +108,7 @@ def test_clock_and_back_switch_periods(ros, start_node):
     robot = load_robot('ers7')
     bridge = start_node('sensor_bridge', ros_args=[
         '-p', 'field_protocol:=false', '-p', 'lockstep_timeout:=3.0', '-p', 'clock_period:=0.04',
-        '-p', 'back_switch_period:=1.0', '-p', 'executor:=events'])
+        '-p', 'back_switch_period:=1.0', '-p', 'executor:=events', '-p', 'publish_frames:=true'])
     a = Answerer(ros, standing_pose(robot))
     switch: list[bool] = []
     a.node.create_subscription(Bool, 'back_switch', lambda m: switch.append(m.data), 100)
@@ -138,6 +139,7 @@ def test_field_end_presses_switch_and_calls_pause(ros, start_node, settings):
     graph's EventsExecutor, clock and back-switch periods)."""
     extra = LEARN_GRAPH_ARGS if settings == 'learn_graph' else {}
     start_node('sensor_bridge', ros_args=['-p', 'start_pose:=[1.55, 0.0, 0.0]', '-p', 'seed:=3',
+                                          '-p', 'publish_frames:=true',
                                           *extra.get('sensor_bridge', [])])
     start_node('walking_engine', ros_args=extra.get('walking_engine', []))
     node = ros.node('field_watch')
@@ -190,3 +192,95 @@ def test_realtime_mode_streams_at_wall_clock_without_commands(ros, start_node):
     assert clock == []
     now = node.get_clock().now().nanoseconds
     assert abs(now - time_to_ns(frames[-1].header.stamp)) < 5e9       # wall-clock stamps, not sim time
+
+
+class BatchAnswerer:
+    """A test node speaking the batched protocol: answers each sensor_batch ending at frame t
+    with a joint_command_batch of ``points`` commands for t, t + 8 ms, ..."""
+
+    def __init__(self, ros, pose: np.ndarray, points: int = 4):
+        from trajectory_msgs.msg import JointTrajectory
+
+        from aibo_gait_ros.msg import SensorBatch
+        self.node = ros.node('batch_answerer')
+        self.pose, self.points = pose, points
+        self.batches: list = []
+        self.override = None          # callable(batch_index, JointTrajectory) -> JointTrajectory
+        self.pub = self.node.create_publisher(JointTrajectory, 'joint_command_batch', 10)
+        self.node.create_subscription(SensorBatch, 'sensor_batch', self._on_batch, 50)
+        self.frames: list = []
+        self.node.create_subscription(JointState, 'joint_states', self.frames.append, 50)
+
+    def _on_batch(self, msg) -> None:
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+        self.batches.append(msg)
+        cmd = JointTrajectory(joint_names=list(JOINT_NAMES))
+        cmd.header.stamp = msg.stamps[-1]
+        for k in range(self.points):
+            pt = JointTrajectoryPoint(positions=[float(v) for v in self.pose])
+            pt.time_from_start.nanosec = k * NS_PER_FRAME
+            cmd.points.append(pt)
+        if self.override is not None:
+            cmd = self.override(len(self.batches), cmd)
+        self.pub.publish(cmd)
+
+
+def test_batched_lockstep_frames_in_batches_of_four(ros, start_node):
+    """batch_frames 4 (the default): each sensor_batch holds 4 frames 8 ms apart, batch after
+    batch without a gap, answered by 4-point command batches; in accelerated mode the per-frame
+    topics are off by default (publish_frames), and every frame's stamp is on `clock`."""
+    robot = load_robot('ers7')
+    bridge = start_node('sensor_bridge', ros_args=['-p', 'field_protocol:=false',
+                                                   '-p', 'lockstep_timeout:=3.0'])
+    a = BatchAnswerer(ros, standing_pose(robot))
+    clock: list[int] = []
+    a.node.create_subscription(Clock, 'clock', lambda m: clock.append(time_to_ns(m.clock)), 500)
+    assert ros.spin_until(lambda: len(a.batches) >= 60, 30.0), bridge.output()
+    late = a.batches[-40:]
+    assert all(len(b.stamps) == 4 for b in late)
+    stamps = [time_to_ns(s) for b in late for s in b.stamps]
+    assert all(y - x == NS_PER_FRAME for x, y in zip(stamps, stamps[1:])), stamps[:12]
+    assert all(len(b.positions) == 48 and len(b.accelerations) == 12 for b in late)
+    assert a.frames == []                               # no per-frame joint_states
+    ros.spin_for(0.3)
+    assert set(stamps) <= set(clock)
+
+
+def test_bad_command_batches_are_rejected_and_the_last_valid_command_held(ros, start_node):
+    """A batch with a point of 11 positions, NaN targets, points not one frame apart, or
+    unknown joint names is rejected with a log line naming the problem; the frame it answered
+    steps with the last valid command (the legs stay where they were), and valid batches after
+    it run as before."""
+    robot = load_robot('ers7')
+    pose = standing_pose(robot)
+    bridge = start_node('sensor_bridge', ros_args=['-p', 'field_protocol:=false', '-p',
+                                                   'lockstep_timeout:=3.0', '-p', 'noise:=false'])
+    a = BatchAnswerer(ros, pose)
+    assert ros.spin_until(lambda: len(a.batches) >= 30, 30.0), bridge.output()
+    far = [float(v) + 0.4 for v in pose]
+
+    def spoil(i, cmd):
+        kind = i % 4
+        if kind == 0:
+            cmd.points[1].positions = far[:-1]
+        elif kind == 1:
+            cmd.points[2].positions = [math.nan] + far[1:]
+        elif kind == 2:
+            cmd.points[3].time_from_start.nanosec = 2 * NS_PER_FRAME
+        else:
+            cmd.joint_names = list(JOINT_NAMES[:-1]) + ['lf_tail']
+        return cmd
+    start = len(a.batches)
+    a.override = spoil
+    assert ros.spin_until(lambda: len(a.batches) >= start + 40, 30.0), bridge.output()
+    last = a.batches[-1]
+    np.testing.assert_allclose(np.array(last.positions[-12:]), pose, atol=0.05)
+    a.override = None
+    n = len(a.batches)
+    assert ros.spin_until(lambda: len(a.batches) >= n + 10, 30.0)
+    assert all(len(b.stamps) == 4 for b in a.batches[-5:])      # valid batches: 4 frames again
+    bridge.stop()
+    log = bridge.output()
+    for reason in ('point 1 has 11 positions', 'point 2 has a non-finite target',
+                   'point 3 at 16000000 ns, not 24000000 ns', "'lf_tail'"):
+        assert reason in log, reason

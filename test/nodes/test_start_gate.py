@@ -13,20 +13,22 @@ import re
 
 import pytest
 from builtin_interfaces.msg import Time
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 
-from aibo_gait_ros.core.robot.config import LEGS
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 from aibo_gait_ros.msg import FitnessReport, FootContacts
 
 from fake_frames import FakeFrames
 
 
 class SensorStreams:
-    """foot_contacts and imu at 50 Hz, switched on one at a time by the test."""
+    """joint_states at 50 Hz from the start; foot_contacts and imu switched on one at a time
+    by the test (the per-frame topics the gated nodes read here)."""
 
     def __init__(self, ros):
         self.node = ros.node('sensors')
+        self.joints = self.node.create_publisher(JointState, 'joint_states', 10)
         self.contacts = self.node.create_publisher(FootContacts, 'foot_contacts', 10)
         self.imu = self.node.create_publisher(Imu, 'imu', 10)
         self.on: set[str] = set()
@@ -34,6 +36,8 @@ class SensorStreams:
 
     def _tick(self) -> None:
         header = Header(stamp=Time(sec=1))
+        self.joints.publish(JointState(header=header, name=list(JOINT_NAMES),
+                                       position=[0.0] * 12))
         if 'contacts' in self.on:
             self.contacts.publish(FootContacts(header=header, names=list(LEGS),
                                                contact=[False, False, True, True]))
@@ -60,7 +64,8 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     # the test's FakeFrames reads step_phase too: the gate names its readers, it does not
     # count them (aibo-gait learn's monitor is such a third reader)
     engine = start_node('walking_engine', ros_args=[
-        *ex, '-p', 'wait_for_readers:=[odometry_estimator, fitness_assessor]'])
+        *ex, '-p', 'wait_for_readers:=[odometry_estimator, fitness_assessor]',
+        '-p', 'publish_frames:=true'])
     frames = FakeFrames(ros)
     sensors = SensorStreams(ros)
     assert ros.spin_until(lambda: 'gait ers7_initial' in engine.output(), 30.0), engine.output()
@@ -77,7 +82,7 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     assert ros.spin_until(lambda: '[INFO]' in odometry.output()
                           and '[INFO]' in assessor.output(), 30.0)
     ros.spin_for(2.0)
-    # joint_states flow (FakeFrames kicks every 50 ms), but no foot_contacts, no imu and
+    # joint_states flow (SensorStreams, every 20 ms), but no foot_contacts, no imu and
     # no fitness reader yet: both gates shut, so the engine still waits
     assert not _opened(odometry) and not _opened(assessor)
     assert frames.commands == []
