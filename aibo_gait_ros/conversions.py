@@ -415,24 +415,67 @@ def check_batch_stamps(stamps_ns: Sequence[int], what: str) -> None:
             raise InputMessageError(f'{what}: stamps not increasing ({a} ns, then {b} ns)')
 
 
-def sensor_batch_frames(msg: MessageLike) -> tuple[list[float], np.ndarray, np.ndarray,
-                                                   np.ndarray]:
-    """A SensorBatch's stamps (s) and, frame-major, its joint angles (n, joints) in its
-    ``joint_names`` order, paw switches (n, paws) and accelerations (n, 3); InputMessageError
-    for arrays that do not fit the frame count or non-monotonic stamps."""
-    ns = batch_stamps_ns(msg)
-    check_batch_stamps(ns, 'sensor_batch')
-    n = len(ns)
-    joints, paws = len(msg.joint_names), len(msg.paw_names)
-    sizes = {'positions': (len(msg.positions), n * joints),
-             'paw_contacts': (len(msg.paw_contacts), n * paws),
-             'accelerations': (len(msg.accelerations), 3 * n)}
-    for name, (got, want) in sizes.items():
-        if got != want:
-            raise InputMessageError(f'sensor_batch: {got} {name} for {n} frames (want {want})')
-    return (batch_stamps(msg), np.asarray(msg.positions, dtype=float).reshape(n, joints),
-            np.asarray(msg.paw_contacts, dtype=bool).reshape(n, paws),
-            np.asarray(msg.accelerations, dtype=float).reshape(n, 3))
+def _batch_rows(msg: MessageLike, array: str, width: int) -> np.ndarray:
+    """``msg.<array>`` as (n, width) rows, n the batch's frame count; InputMessageError if
+    its length does not fit."""
+    n = len(_stamp_values(msg)) // 2
+    values = getattr(msg, array)
+    if len(values) != n * width:
+        raise InputMessageError(f'sensor_batch: {len(values)} {array} for {n} frames of '
+                                f'{width} (want {n * width})')
+    return np.asarray(values).reshape(n, width)
+
+
+def _batch_columns(names: Sequence[str], needed: Sequence[str], what: str) -> list[int]:
+    """The columns of ``needed`` among a batch's ``names``; InputMessageError naming the
+    missing or duplicate ones."""
+    names = list(names)
+    dup = _first_duplicate(names)
+    if dup is not None:
+        raise InputMessageError(f'sensor_batch: {what} {dup!r} given twice')
+    index = {n: i for i, n in enumerate(names)}
+    missing = [n for n in needed if n not in index]
+    if missing:
+        raise InputMessageError(f'sensor_batch: {what}(s) {", ".join(missing)} missing')
+    return [index[n] for n in needed]
+
+
+def sensor_batch_stamps(msg: MessageLike) -> list[float]:
+    """A SensorBatch's frame stamps (s); InputMessageError if they do not increase."""
+    check_batch_stamps(batch_stamps_ns(msg), 'sensor_batch')
+    return batch_stamps(msg)
+
+
+def sensor_batch_angles(msg: MessageLike, needed: Sequence[str]) -> np.ndarray:
+    """(n, len(needed)) joint angles (rad) of a SensorBatch, frame-major, in ``needed`` order;
+    InputMessageError for a needed joint missing or positions that do not fit the frames.
+    A non-finite angle stays as it is: the caller skips that frame."""
+    cols = _batch_columns(msg.joint_names, needed, 'joint')
+    return _batch_rows(msg, 'positions', len(msg.joint_names)).astype(float)[:, cols]
+
+
+def sensor_batch_contacts(msg: MessageLike, legs: Sequence[str]) -> np.ndarray:
+    """(n, len(legs)) paw switches of a SensorBatch, in ``legs`` order."""
+    cols = _batch_columns(msg.paw_names, legs, 'paw')
+    return _batch_rows(msg, 'paw_contacts', len(msg.paw_names)).astype(bool)[:, cols]
+
+
+def sensor_batch_accelerations(msg: MessageLike) -> np.ndarray:
+    """(n, 3) accelerations (m/s², body frame) of a SensorBatch."""
+    return _batch_rows(msg, 'accelerations', 3).astype(float)
+
+
+def sensor_batch_back_switch(msg: MessageLike) -> np.ndarray:
+    """(n,) back switch of a SensorBatch (true while pressed)."""
+    return _batch_rows(msg, 'back_switch', 1).astype(bool)[:, 0]
+
+
+def sensor_batch_truth_twist(msg: MessageLike) -> np.ndarray:
+    """(n, 3) ground-truth twist (vx, vy m/s, wz rad/s) of a SensorBatch; (0, 3) without
+    ground truth."""
+    if not len(msg.truth_twist):
+        return np.zeros((0, 3))
+    return _batch_rows(msg, 'truth_twist', 3).astype(float)
 
 
 def step_phase_batch_to_samples(msg: MessageLike) -> list[PhaseSample]:

@@ -207,10 +207,12 @@ def test_reader_refuses_truncated_and_garbage_bytes() -> None:
 def test_sensor_batch_bytes_are_the_frames_and_read_back_field_for_field() -> None:
     """BatchMessages.serialize of 4 simulated frames: rclpy reads the bytes as a SensorBatch
     with each frame's stamp, angles, switches, accelerations, back switch and ground truth in
-    frame order; the raw reader (stamps as a Time[] sequence) and sensor_batch_frames give the
-    same arrays, and a shorter batch gets its own template."""
+    frame order; the raw reader (stamps as a Time[] sequence) and the sensor_batch_* readers
+    give the same arrays, and a shorter batch gets its own template."""
     from aibo_gait_ros.conversions import (SENSOR_BATCH_FIELDS, BatchMessages, batch_stamps,
-                                           batch_stamps_ns, sensor_batch_frames)
+                                           batch_stamps_ns, sensor_batch_accelerations,
+                                           sensor_batch_angles, sensor_batch_back_switch,
+                                           sensor_batch_contacts, sensor_batch_truth_twist)
     from aibo_gait_ros.core.sim import AiboSim, standing_pose
     from aibo_gait_ros.core.robot.config import load_robot
     from aibo_gait_ros.msg import SensorBatch
@@ -229,10 +231,18 @@ def test_sensor_batch_bytes_are_the_frames_and_read_back_field_for_field() -> No
     view = CdrReader(SensorBatch, SENSOR_BATCH_FIELDS).read(out.serialize(frames, stamps))
     assert batch_stamps_ns(view) == batch_stamps_ns(msg)
     assert batch_stamps(view) == [s.sec + s.nanosec * 1e-9 for s in stamps]
-    t, q, c, a = sensor_batch_frames(view)
+    q = sensor_batch_angles(view, JOINT_NAMES)
     np.testing.assert_array_equal(q, np.array([f.joint_positions for f in frames]))
+    np.testing.assert_array_equal(sensor_batch_angles(view, ['rh_knee', 'lf_rotator']),
+                                  q[:, [JOINT_NAMES.index('rh_knee'), 0]])
+    c = sensor_batch_contacts(view, LEGS)
     np.testing.assert_array_equal(c, np.array([f.paw_contacts for f in frames]))
-    np.testing.assert_array_equal(a, np.array([f.acceleration for f in frames]))
+    np.testing.assert_array_equal(sensor_batch_accelerations(view),
+                                  np.array([f.acceleration for f in frames]))
+    np.testing.assert_array_equal(sensor_batch_back_switch(view),
+                                  [bool(f.back_switch) for f in frames])
+    np.testing.assert_array_equal(sensor_batch_truth_twist(view),
+                                  np.array([f.truth.twist for f in frames]))
     short = deserialize_message(out.serialize(frames[:1], stamps[:1]), SensorBatch)
     assert len(short.stamps) == 1 and len(short.positions) == 12
 

@@ -7,7 +7,9 @@ take-overs of the same gaits (ground_truth.csv's ``start``). While it runs, the 
 every node process and of the learn CLI (its monitor listener) is sampled from /proc, so the
 result also says where the CPU goes. The baseline, measured in the same invocation, is the
 simulator core alone (``bench sim``): ``graph_to_sim_ratio`` is the graph's real-time factor
-over the core's (1.0 = the ROS graph costs nothing beyond the simulation).
+over the core's (1.0 = the ROS graph costs nothing beyond the simulation); and the graph with
+batches of one frame (a round trip between bridge and engine every 8 ms), alternated with the
+default batch of four: ``speedup_over_baseline``.
 """
 from __future__ import annotations
 
@@ -144,21 +146,35 @@ def run_learn(evaluations: int = 8, seed: int = 0, field: bool = False,
     }
 
 
+def median(values: list[float]) -> float:
+    """The middle value (the upper one of an even count), as the benchmarks report it."""
+    v = sorted(values)
+    return v[len(v) // 2]
+
+
 def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int = 1,
-        sim_seconds: float = 10.0, robot: str = 'ers7', executor: str = '') -> dict[str, Any]:
-    """The graph ``repeats`` times, the sim core once before and once after (same invocation).
-    ``executor``: the robot nodes' (``aibo-gait learn --executor``; '' = learn's default)."""
+        sim_seconds: float = 10.0, robot: str = 'ers7', executor: str = '',
+        batch_frames: int = 4, baseline_batch_frames: int = 1) -> dict[str, Any]:
+    """The graph with ``batch_frames`` and, alternated with it, the baseline graph with
+    ``baseline_batch_frames`` (``repeats`` times each), the sim core once before and once
+    after (same invocation). ``executor``: the robot nodes' (``aibo-gait learn --executor``;
+    '' = learn's default)."""
     from aibo_gait_ros.bench import sim as sim_bench
     from aibo_gait_ros.learn.graph import LearnOptions
     extra = ('--executor', executor) if executor else ()
     core = [sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor']]
-    runs = [run_learn(evaluations=evaluations, seed=seed, field=field, extra_args=extra)
-            for _ in range(repeats)]
+    runs: list[dict[str, Any]] = []
+    base: list[dict[str, Any]] = []
+    for _ in range(repeats):
+        for frames, into in ((batch_frames, runs), (baseline_batch_frames, base)):
+            into.append(run_learn(evaluations=evaluations, seed=seed, field=field,
+                                  extra_args=(*extra, '--batch-frames', str(frames))))
     core.append(sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor'])
     core_rtf = sum(core) / len(core)
-    rtfs = sorted(r['real_time_factor'] for r in runs)
+    median = median([r['real_time_factor'] for r in runs])
+    base_median = median([r['real_time_factor'] for r in base])
     best = max(runs, key=lambda r: r['real_time_factor'])
-    median = rtfs[len(rtfs) // 2]
+    base_best = max(base, key=lambda r: r['real_time_factor'])
     return {
         'benchmark': 'graph',
         'robot': robot,
@@ -166,17 +182,28 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
         'field_protocol': field,
         'executor': executor or LearnOptions.executor,
         'repeats': repeats,
+        'batch_frames': batch_frames,
         'real_time_factor': median,
-        'real_time_factors': rtfs,
-        'evaluations_per_minute': sorted(r['evaluations_per_minute'] for r in runs)[len(runs) // 2],
-        'baseline': 'the simulator core alone (bench sim), before and after the graph runs',
+        'real_time_factors': sorted(r['real_time_factor'] for r in runs),
+        'evaluations_per_minute': median([r['evaluations_per_minute'] for r in runs]),
+        'baseline': f'the graph with batch_frames {baseline_batch_frames}, alternated with it; '
+                    'and the simulator core alone (bench sim), before and after',
+        'baseline_batch_frames': baseline_batch_frames,
+        'baseline_real_time_factor': base_median,
+        'baseline_real_time_factors': sorted(r['real_time_factor'] for r in base),
+        'baseline_evaluations_per_minute': median([r['evaluations_per_minute'] for r in base]),
+        'speedup_over_baseline': median / base_median,
         'sim_core_real_time_factor': core_rtf,
         'sim_core_real_time_factors': core,
         'graph_to_sim_ratio': median / core_rtf,
+        'baseline_graph_to_sim_ratio': base_median / core_rtf,
         'cpu_share': best['cpu_share'],
         'cpu_share_total': best['cpu_share_total'],
         'cpu_seconds_per_sim_second': best['cpu_seconds_per_sim_second'],
+        'baseline_cpu_share': base_best['cpu_share'],
+        'baseline_cpu_seconds_per_sim_second': base_best['cpu_seconds_per_sim_second'],
         'runs': runs,
+        'baseline_runs': base,
     }
 
 
@@ -186,9 +213,16 @@ def summary(result: dict[str, Any]) -> str:
         result['cpu_share'].items(), key=lambda kv: -kv[1]))
     return (f"graph ({result['robot']}, {result['evaluations']} evaluations, "
             f"{'field' if result['field_protocol'] else 'no field'}, {result.get('executor', '?')}, "
-            f"{result['repeats']} run(s)): {result['real_time_factor']:.2f}x real time, "
-            f"{result['evaluations_per_minute']:.1f} evaluations/min; sim core alone "
+            f"{result['repeats']} run(s) each): batch {result['batch_frames']}: "
+            f"{result['real_time_factor']:.2f}x real time, "
+            f"{result['evaluations_per_minute']:.1f} evaluations/min; batch "
+            f"{result['baseline_batch_frames']} (baseline): "
+            f"{result['baseline_real_time_factor']:.2f}x, "
+            f"{result['baseline_evaluations_per_minute']:.1f}/min "
+            f"(x{result['speedup_over_baseline']:.2f}); sim core alone "
             f"{result['sim_core_real_time_factor']:.1f}x (same invocation): graph/core "
-            f"{result['graph_to_sim_ratio']:.3f}\n"
-            f"  CPU {result['cpu_seconds_per_sim_second']:.2f} s per sim s; "
+            f"{result['graph_to_sim_ratio']:.3f} (baseline "
+            f"{result['baseline_graph_to_sim_ratio']:.3f})\n"
+            f"  CPU {result['cpu_seconds_per_sim_second']:.2f} s per sim s "
+            f"(baseline {result['baseline_cpu_seconds_per_sim_second']:.2f}); "
             f"shares of a core while learning: {cpu}")

@@ -93,8 +93,9 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             # longer than the engine's hold for the next gait (4 s): while it waits for the
             # evolution manager, sim time must not move on
             'lockstep_timeout': 5.0,
-            # the batched frame protocol; the per-frame topics for the nodes that read them
-            'batch_frames': opts.batch_frames, 'publish_frames': True,
+            # the batched frame protocol; the per-frame standard topics only in realtime mode
+            # (the bridge's default: every node of the graph reads the batches)
+            'batch_frames': opts.batch_frames,
             # accelerated: as often as the requester's timer needs the clock; the back
             # switch on every change (and once a second), not every frame
             **({'clock_period': 1.0 / REQUEST_RATE, 'back_switch_period': 1.0}
@@ -104,9 +105,9 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             **executor, 'robot': opts.robot, 'clock_mode': mode, 'gait_file': opts.initial_gait,
             'wait_for_gait': accelerated, 'wait_for_cmd_vel': accelerated,
             'hold_for_next_gait': accelerated, 'handoff_delay': opts.handoff_delay,
-            'batch_frames': opts.batch_frames, 'publish_frames': True,
+            'batch_frames': opts.batch_frames,
             # the start-up gate (nodes/startup.StartGate): sim time starts once the odometry
-            # estimator and the assessor, connected, subscribe to step_phase
+            # estimator and the assessor, connected, subscribe to step_phase_batch
             **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}
                if accelerated else {}),
             # the gait's clock starts when the bridge restarts the robot, not when the bridge

@@ -1,6 +1,6 @@
 """Ground-truth speed per evaluated gait (evaluation only: learning never sees it).
 
-Fed every frame with the robot's true body twist, the active gait id (from ``step_phase``)
+Fed every frame (or a batch of frames) with the robot's true body twist, the active gait id (from ``step_phase``)
 and the back switch. A gait's speed is the mean true twist over the frames in which it was
 active, excluding the first ``transition`` s after it took over and ``transition`` s after
 every release of the back switch (the same time the fitness assessor ignores), and the frames
@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -57,6 +58,36 @@ class TruthSpeed:
         if not self._pressed and stamp >= self._quiet_from:
             self._sum += np.asarray(twist, dtype=float)
             self._n += 1
+        return done
+
+    def frames(self, stamps: np.ndarray, gait_ids: Sequence[str], twists: np.ndarray,
+               pressed: np.ndarray) -> list[TruthRecord]:
+        """A batch of consecutive frames: stamps (n,) s, the active gait ids, the true twists
+        (n, 3) and the back switch (n,); the records finished by it. Summed with numpy over
+        each stretch of one gait and one switch state (the same frames :meth:`frame` and
+        :meth:`switch` would count)."""
+        t = np.asarray(stamps, dtype=float)
+        tw = np.asarray(twists, dtype=float)
+        sw = np.asarray(pressed, dtype=bool)
+        done: list[TruthRecord] = []
+        n = len(t)
+        # stretch boundaries: a gait change or a switch change
+        cuts = [0] + [k for k in range(1, n) if gait_ids[k] != gait_ids[k - 1]
+                      or sw[k] != sw[k - 1]] + [n]
+        for a, b in zip(cuts, cuts[1:]):
+            self.switch(float(t[a]), bool(sw[a]))
+            if gait_ids[a] != self._gait:
+                rec = self.flush()
+                if rec is not None:
+                    done.append(rec)
+                self._gait, self._start = gait_ids[a], float(t[a])
+                self._quiet_from = float(t[a]) + self.transition
+                self._sum, self._n = np.zeros(3), 0
+            self._last = float(t[b - 1])
+            if not self._pressed:
+                keep = t[a:b] >= self._quiet_from
+                self._sum += tw[a:b][keep].sum(axis=0)
+                self._n += int(np.count_nonzero(keep))
         return done
 
     def flush(self) -> TruthRecord | None:

@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import math
+import re
 import sys
+import time
 
+import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -11,17 +14,19 @@ from rclpy.task import Future
 from sensor_msgs.msg import Imu
 from std_srvs.srv import SetBool
 
-from aibo_gait_ros.conversions import (IMU_FIELDS, STEP_PHASE_FIELDS, InputMessageError,
-                                       fitness_result_to_msg, float_to_stamp,
-                                       imu_to_acceleration, msg_to_step_result,
-                                       stamp_to_float, step_phase_to_sample)
+from aibo_gait_ros.conversions import (IMU_FIELDS, STEP_PHASE_BATCH_FIELDS, STEP_PHASE_FIELDS,
+                                       InputMessageError, fitness_result_to_msg,
+                                       float_to_stamp, imu_to_acceleration,
+                                       msg_to_step_result, sensor_batch_accelerations,
+                                       sensor_batch_stamps, stamp_to_float,
+                                       step_phase_batch_to_samples, step_phase_to_sample)
 from aibo_gait_ros.core.fitness.assessor import FitnessAssessor, FitnessResult
 from aibo_gait_ros.core.fitness.config import FitnessConfig, fitness_odometry_for
 from aibo_gait_ros.core.fitness.pause import PauseMatcher
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT, ROBOT_NAMES
-from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, StepOdometry,
-                               StepPhase)
+from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, SensorBatch,
+                               StepOdometry, StepPhase, StepPhaseBatch)
 from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
                                         subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
@@ -29,8 +34,14 @@ from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers
                                          subscribe_when_connected)
 
 D = FitnessConfig()      # the core's defaults are the parameters' defaults
+#: the step clock and accelerometer topics of each ``input`` choice
+INPUTS = {'batch': ('step_phase_batch', 'sensor_batch'), 'frames': ('step_phase', 'imu')}
 PARAMETERS = (
     EXECUTOR,
+    Param('input', 'batch',
+          "batch: the engine's step_phase_batch and the sensor bridge's sensor_batch (whole "
+          'batches of frames at once); frames: the standard per-frame step_phase and imu '
+          "(another stack's, or a recording's)", choices=tuple(INPUTS)),
     Param('robot', 'ers7', 'the robot model: sets the default fitness_odometry',
           choices=ROBOT_NAMES),
     Param('alpha', D.alpha, 'm/rad, weight of the rotation error in eq. (13)', 0.0, 1e3),
@@ -90,8 +101,11 @@ class FitnessAssessorNode(Node):
         {PARAMETERS}
 
     Subscribes:
-        step_odometry (aibo_gait_ros/StepOdometry), step_phase (aibo_gait_ros/StepPhase),
-        imu (sensor_msgs/Imu: linear_acceleration, m/s²).
+        step_odometry (aibo_gait_ros/StepOdometry).
+        step_phase_batch (aibo_gait_ros/StepPhaseBatch), sensor_batch (aibo_gait_ros/
+            SensorBatch: its stamps and accelerations, m/s²): with input batch.
+        step_phase (aibo_gait_ros/StepPhase), imu (sensor_msgs/Imu: linear_acceleration,
+            m/s²): with input frames. Both inputs give the same reports for the same frames.
         back_switch/edge (aibo_gait_ros/BackSwitchEdge): the stamp at which a ~/pause call
             takes effect.
 
@@ -137,13 +151,20 @@ class FitnessAssessorNode(Node):
         self._progress_sent = -math.inf
         self._last_report = ('', 0.0)
         self.create_subscription(StepOdometry, 'step_odometry', self._on_step, qos)
-        subscribe_fields(self, Imu, 'imu', self._on_imu, qos, IMU_FIELDS)
-        subscribe_when_connected(self, StepPhase, 'step_phase', self._on_phase, qos,
-                                 writer=self._pub, readers=readers(v),
+        self._input = v['input']
+        phase_topic, imu_topic = INPUTS[self._input]
+        if self._input == 'batch':
+            subscribe_fields(self, SensorBatch, imu_topic, self._on_sensor_batch, qos,
+                             ('stamps', 'accelerations'))
+            phase = (StepPhaseBatch, phase_topic, self._on_phase_batch, STEP_PHASE_BATCH_FIELDS)
+        else:
+            subscribe_fields(self, Imu, imu_topic, self._on_imu, qos, IMU_FIELDS)
+            phase = (StepPhase, phase_topic, self._on_phase, STEP_PHASE_FIELDS)
+        subscribe_when_connected(self, *phase[:3], qos, writer=self._pub, readers=readers(v),
                                  give_up_after=float(v['gate_timeout']),
-                                 delivered={'an imu sample':
+                                 delivered={f'a message on {imu_topic}':
                                             lambda: 'imu' not in self._assessor.never_seen},
-                                 fields=STEP_PHASE_FIELDS)
+                                 fields=phase[3])
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
@@ -159,8 +180,8 @@ class FitnessAssessorNode(Node):
         self._never_seen_since: float | None = None
         self._never_seen_warned: float | None = None
         self.create_timer(float(v['poll_period']), self._poll, clock=self._steady)
-        self._imu_warned = False
         self._last_phase = 0.0
+        self._warned: dict[str, float] = {}
         self.get_logger().info(
             f'assessing {self._config.transition:g} s + {self._config.assess:g} s windows, '
             f'fitness odometry {self._config.fitness_odometry}, sensor timeout '
@@ -170,14 +191,43 @@ class FitnessAssessorNode(Node):
 
     def _on_phase(self, msg: StepPhase) -> None:
         sample = step_phase_to_sample(msg)
-        gap = sample.stamp - self._last_phase
+        self._check_gap(sample.stamp)
+        self._report(self._assessor.on_phase(sample))
+
+    def _on_phase_batch(self, msg: StepPhaseBatch) -> None:
+        try:
+            samples = step_phase_batch_to_samples(msg)
+        except InputMessageError as exc:
+            self.get_logger().warning(f'skipped a step_phase_batch: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._check_gap(samples[0].stamp)
+        self._last_phase = max(self._last_phase, samples[-1].stamp)
+        self._report(self._assessor.on_phases(samples))
+
+    def _check_gap(self, stamp: float) -> None:
+        gap = stamp - self._last_phase
         if (self._assessor.assessing and gap < 1.0     # (a longer jump: the robot restarted)
                 and gap > self._config.max_gap_frames * self._config.frame_dt):
             # invalid time for the window: lost messages (a full queue) or unanswered frames
-            self.get_logger().warning(f'step_phase gap of {gap:.3f} s before {sample.stamp:.3f} s',
+            self.get_logger().warning(f'step_phase gap of {gap:.3f} s before {stamp:.3f} s',
                                       throttle_duration_sec=1.0)
-        self._last_phase = max(self._last_phase, sample.stamp)
-        self._report(self._assessor.on_phase(sample))
+        self._last_phase = max(self._last_phase, stamp)
+
+    def _on_sensor_batch(self, msg: SensorBatch) -> None:
+        try:
+            stamps = sensor_batch_stamps(msg)
+            acc = sensor_batch_accelerations(msg)
+        except InputMessageError as exc:
+            self._warn_imu(f'skipped a sensor_batch: {exc}')
+            return
+        ok = np.isfinite(acc).all(axis=1)
+        if not ok.all():
+            self._warn_imu(f'skipped {int(np.count_nonzero(~ok))} sensor_batch frame(s): '
+                           'acceleration is not finite')
+            stamps = [t for t, good in zip(stamps, ok) if good]
+            acc = acc[ok]
+        self._report(self._assessor.on_imu_many(stamps, acc))
 
     def _on_step(self, msg: StepOdometry) -> None:
         self._report(self._assessor.on_step(msg_to_step_result(msg)))
@@ -186,11 +236,20 @@ class FitnessAssessorNode(Node):
         try:
             stamp, a = imu_to_acceleration(msg)
         except InputMessageError as exc:
-            if not self._imu_warned:
-                self._imu_warned = True
-                self.get_logger().warning(f'skipped an imu sample: {exc}')
+            self._warn_imu(f'skipped an imu sample: {exc}')
             return
         self._report(self._assessor.on_imu(stamp, a))
+
+    def _warn_imu(self, text: str) -> None:
+        """At most one warning a second per kind of problem (numbers stripped from the text):
+        a bad stream floods at 125 Hz, but another problem is still told."""
+        kind = re.sub(r'[0-9.]+', '#', text)
+        now = time.monotonic()
+        if now - self._warned.get(kind, -10.0) >= 1.0:
+            if len(self._warned) > 256:
+                self._warned.clear()
+            self._warned[kind] = now
+            self.get_logger().warning(text)
 
     def _on_edge(self, msg: BackSwitchEdge) -> None:
         stamp = stamp_to_float(msg.header.stamp)
@@ -252,7 +311,8 @@ class FitnessAssessorNode(Node):
         elif now - self._never_seen_since > self._config.sensor_timeout and (
                 self._never_seen_warned is None or now - self._never_seen_warned >= 5.0):
             self._never_seen_warned = now
-            names = ', '.join({'phase': 'step_phase', 'imu': 'imu'}[k] for k in missing)
+            topics = dict(zip(('phase', 'imu'), INPUTS[self._input]))
+            names = ', '.join(topics[k] for k in missing)
             self.get_logger().warning(
                 f'assessing {self._assessor.current_gait} but no {names} message has arrived '
                 f'in {now - self._never_seen_since:.1f} s: is the sensor bridge running?')

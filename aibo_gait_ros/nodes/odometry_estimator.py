@@ -2,20 +2,25 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import sys
 import time
 from functools import partial
 
+import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from aibo_gait_ros.conversions import (FOOT_CONTACTS_FIELDS, JOINT_STATE_FIELDS,
-                                       STEP_PHASE_FIELDS, InputMessageError,
-                                       foot_contacts_to_bools, joint_state_to_angles,
-                                       odom_state_to_msg, stamp_to_float,
-                                       step_phase_to_sample, step_result_to_msg)
+                                       STEP_PHASE_BATCH_FIELDS, STEP_PHASE_FIELDS,
+                                       InputMessageError, foot_contacts_to_bools,
+                                       joint_state_to_angles, odom_state_to_msg,
+                                       sensor_batch_angles, sensor_batch_contacts,
+                                       sensor_batch_stamps, stamp_to_float,
+                                       step_phase_batch_to_samples, step_phase_to_sample,
+                                       step_result_to_msg)
 from aibo_gait_ros.core.errors import AiboGaitError, OdometryError
 from aibo_gait_ros.core.odometry.calibration import load_calibration
 from aibo_gait_ros.core.odometry.config import (FOREARM_SOURCES, HEADING_SOURCES,
@@ -27,20 +32,31 @@ from aibo_gait_ros.core.odometry.forearm import Forearms
 from aibo_gait_ros.core.odometry.pose import StepUpdate
 from aibo_gait_ros.core.odometry.step_log import step_record
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
-from aibo_gait_ros.core.robot.config import LEGS, ROBOT_NAMES, load_robot
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.robot.kinematics import LegKinematics
-from aibo_gait_ros.msg import FootContacts, StepOdometry, StepPhase
+from aibo_gait_ros.msg import (FootContacts, SensorBatch, StepOdometry, StepPhase,
+                               StepPhaseBatch)
 from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
                                          subscribe_when_connected)
 
 _SEGMENTATION = {'step_phase': 'phase', 'contacts': 'contact'}
+#: the input topics of each ``input`` choice (the per-frame ones: any stack's standard topics)
+INPUTS = {'batch': ('sensor_batch', 'step_phase_batch'),
+          'frames': ('joint_states', 'foot_contacts', 'step_phase')}
+#: the fields of a sensor_batch that the odometry reads
+_BATCH_FIELDS = ('stamps', 'joint_names', 'positions', 'paw_names', 'paw_contacts')
 D = OdometryConfig()     # the core's defaults are the parameters' defaults
 PARAMETERS = (
     EXECUTOR,
     Param('robot', 'ers7', 'robot model (config/robots/<robot>.yaml) for the forward kinematics',
           choices=ROBOT_NAMES),
+    Param('input', 'batch',
+          "batch: the sensor bridge's sensor_batch and the engine's step_phase_batch (whole "
+          'batches of frames at once); frames: the standard per-frame joint_states, '
+          "foot_contacts and step_phase (another stack's, or a recording's)",
+          choices=tuple(INPUTS)),
     Param('legs', ['lh', 'rh'],
           'the (left, right) legs whose joint angles and paw switches measure the motion (the '
           'PWalk gait walks on the front knees, so only the hind paw switches close)'),
@@ -93,8 +109,9 @@ PARAMETERS = (
           'a calibration YAML (aibo-gait calibrate-odometry): its odom_source, heading_source, '
           "gains, cross terms, slip table and step noise replace the parameters above; '': none"),
     Param('odom_rate', 0.0,
-          'Hz (message time) at which odom is published; 0: every joint_states frame. Between '
-          "steps the pose is dead-reckoned with the last step's twist", 0.0, 1000.0),
+          'Hz (message time) at which odom is published; 0: every joint_states frame (every '
+          "sensor_batch with input batch). Between steps the pose is dead-reckoned with the "
+          "last step's twist", 0.0, 1000.0),
     Param('frame_id', 'odom', "REP-105 frame of odom's pose"),
     Param('child_frame_id', 'base_link', "REP-105 frame of odom's twist"),
     Param('step_log', '',
@@ -119,10 +136,17 @@ class OdometryEstimatorNode(Node):
     Parameters:
         {PARAMETERS}
 
-    Subscribes:
+    Subscribes (input batch):
+        sensor_batch (aibo_gait_ros/SensorBatch): each frame's angles and paw switches.
+        step_phase_batch (aibo_gait_ros/StepPhaseBatch): the engine's step clock and request.
+
+    Subscribes (input frames):
         joint_states (sensor_msgs/JointState): measured angles, rad, names ``<leg>_<joint>``.
         foot_contacts (aibo_gait_ros/FootContacts): paw switches by name (lf rf lh rh).
         step_phase (aibo_gait_ros/StepPhase): the engine's step clock and request.
+
+    Both inputs give the same steps for the same frames (the core's ``add_frames`` and
+    ``add_positions``/``add_contacts`` are the same buffers).
 
     Publishes:
         step_odometry (aibo_gait_ros/StepOdometry): one per complete step, header.stamp = the
@@ -130,9 +154,10 @@ class OdometryEstimatorNode(Node):
         odom (nav_msgs/Odometry): pose in ``odom``, twist in ``base_link``, 6×6 covariances
             (z, roll, pitch 1e6: planar).
 
-    Bad input (unequal name/position lengths, missing joints or paws, NaN) is logged with the
-    reason (at most once a second per kind of problem) and the frame skipped; its step then closes as
-    ``frame_gap``.
+    Bad input (unequal name/position lengths, missing joints or paws, NaN, a batch whose arrays
+    do not fit its frames or whose stamps do not increase) is logged with the reason (at most
+    once a second per kind of problem) and the frame (the batch) skipped; its step then closes
+    as ``frame_gap``.
     """
 
     def __init__(self, **kw) -> None:
@@ -174,7 +199,7 @@ class OdometryEstimatorNode(Node):
         self._child_frame_id = v['child_frame_id']
         self._legs = legs
         kin = LegKinematics(robot)
-        self._feet = HindFeet(kin.forward, legs)
+        self._feet = HindFeet(kin.forward, legs, kin.forward_many)
         self._forearms = Forearms(kin) if v['forearm'] else None
         if self._forearms is not None and legs != ('lh', 'rh'):
             raise OdometryError(f'forearm odometry is gated by the hind switches: legs must be '
@@ -199,19 +224,33 @@ class OdometryEstimatorNode(Node):
         qos = reliable_qos(int(v['queue_depth']))
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', 10)
-        self._delivered = {'joint_states': False, 'foot_contacts': False}
-        subscribe_fields(self, JointState, 'joint_states', self._on_joints, qos,
-                         JOINT_STATE_FIELDS)
-        subscribe_fields(self, FootContacts, 'foot_contacts', self._on_contacts, qos,
-                         FOOT_CONTACTS_FIELDS)
+        self._input = v['input']
+        if self._input == 'batch':
+            self._delivered = {'sensor_batch': False}
+            subscribe_fields(self, SensorBatch, 'sensor_batch', self._on_batch, qos,
+                             _BATCH_FIELDS)
+            phase_args = (StepPhaseBatch, 'step_phase_batch', self._on_phase_batch, qos)
+            phase_fields = STEP_PHASE_BATCH_FIELDS
+            self._cols = {'hind': [JOINT_NAMES.index(n) for n in self._feet.joint_names],
+                          'front': [JOINT_NAMES.index(n) for n in
+                                    (self._forearms.joint_names if self._forearms else ())]}
+        else:
+            self._delivered = {'joint_states': False, 'foot_contacts': False}
+            subscribe_fields(self, JointState, 'joint_states', self._on_joints, qos,
+                             JOINT_STATE_FIELDS)
+            subscribe_fields(self, FootContacts, 'foot_contacts', self._on_contacts, qos,
+                             FOOT_CONTACTS_FIELDS)
+            phase_args = (StepPhase, 'step_phase', self._on_phase, qos)
+            phase_fields = STEP_PHASE_FIELDS
         subscribe_when_connected(
-            self, StepPhase, 'step_phase', self._on_phase, qos, writer=self._pub_step,
+            self, *phase_args, writer=self._pub_step,
             readers=readers(v), give_up_after=float(v['gate_timeout']),
-            delivered={f'a {topic} message': partial(self._delivered.get, topic)
-                       for topic in self._delivered}, fields=STEP_PHASE_FIELDS)
+            delivered={f'a message on {topic}': partial(self._delivered.get, topic)
+                       for topic in self._delivered}, fields=phase_fields)
         self.get_logger().info(
             f'odometry on {robot.name} legs {"/".join(legs)}, segmentation {v["segmentation"]}, '
-            f'odom from {self._config.odom_source}, forearms {"on" if self._forearms else "off"}')
+            f'odom from {self._config.odom_source}, forearms {"on" if self._forearms else "off"}'
+            f', input {", ".join(INPUTS[self._input])}')
 
     # -- callbacks -----------------------------------------------------------------------------
 
@@ -248,6 +287,55 @@ class OdometryEstimatorNode(Node):
 
     def _on_phase(self, msg: StepPhase) -> None:
         self._publish(self._estimator.add_phase(step_phase_to_sample(msg)))
+
+    def _on_batch(self, msg: SensorBatch) -> None:
+        """A sensor batch: the hind feet of all its frames in one pass of the kinematics."""
+        self._delivered['sensor_batch'] = True
+        try:
+            stamps = sensor_batch_stamps(msg)
+            contacts = sensor_batch_contacts(msg, self._legs)
+            hind = sensor_batch_angles(msg, self._feet.joint_names)
+        except InputMessageError as exc:
+            self._skip('sensor_batch', math.nan, exc)
+            return
+        angles = np.full((len(stamps), len(JOINT_NAMES)), math.nan)
+        angles[:, self._cols['hind']] = hind
+        front = None
+        if self._forearms is not None:
+            try:
+                angles[:, self._cols['front']] = sensor_batch_angles(
+                    msg, self._forearms.joint_names)
+            except InputMessageError as exc:    # the hind feet alone still measure
+                self._warn('front' + re.sub(r'[0-9.]+', '#', str(exc)),
+                           f'measured_forearm NaN at t={stamps[-1]:.3f}: {exc}')
+            else:
+                front = self._forearms.angles_many(angles)
+        ok = np.isfinite(hind).all(axis=1)
+        if not ok.all():                        # skipped, as a joint_states frame with a NaN
+            for i in np.flatnonzero(~ok):
+                self._skip('sensor_batch', stamps[i], InputMessageError(
+                    'sensor_batch: a hind joint angle is not finite'))
+            if not ok.any():
+                return
+        front_ok = None if front is None else np.isfinite(front).all(axis=(1, 2))
+        if front_ok is not None and not front_ok[ok].all():
+            self._warn('front-nan', f'measured_forearm NaN at t={stamps[-1]:.3f}: a front '
+                                    'joint angle is not finite')
+        left, right = self._feet.positions_many(np.where(np.isfinite(angles), angles, 0.0))
+        idx = np.flatnonzero(ok)
+        self._publish(self._estimator.add_frames(
+            [stamps[i] for i in idx], left[idx], right[idx], contacts[idx],
+            None if front is None else front[idx], None if front_ok is None else front_ok[idx]))
+        self._maybe_odom(stamps[idx[-1]])
+
+    def _on_phase_batch(self, msg: StepPhaseBatch) -> None:
+        try:
+            samples = step_phase_batch_to_samples(msg)
+        except InputMessageError as exc:
+            self._warn('phase' + re.sub(r'[0-9.]+', '#', str(exc)),
+                       f'skipped a step_phase_batch: {exc}')
+            return
+        self._publish(self._estimator.add_phases(samples))
 
     # -- outputs -------------------------------------------------------------------------------
 

@@ -15,12 +15,12 @@ from builtin_interfaces.msg import Time
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 
-from aibo_gait_ros.conversions import (JOINT_STATE_FIELDS, BatchMessages, FrameMessages,
-                                       InputMessageError, float_to_stamp,
+from aibo_gait_ros.conversions import (FRAME_NS, JOINT_STATE_FIELDS, BatchMessages,
+                                       FrameMessages, InputMessageError, float_to_stamp,
                                        joint_trajectory_to_commands, time_to_ns)
 from aibo_gait_ros.core.bridge.backends import BACKENDS, backend_spec
 from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, EdgeDetector,
-                                              LockStep)
+                                              LatencyStats, LockStep, RealtimeCommands)
 from aibo_gait_ros.core.robot.backend import SensorFrame
 from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.robot.joints import JointCommandError, validate_command
@@ -37,7 +37,8 @@ PARAMETERS = (
     Param('clock_mode', 'accelerated',
           'accelerated: publish clock and advance in lock-step with the walking engine (one '
           'frame per answered command); realtime: frames at 125 Hz of the wall clock, as with a '
-          'real robot', choices=CLOCK_MODES),
+          'real robot, each stepped with the command answering its predecessor if it came in '
+          'time (else the last one held: a missed frame)', choices=CLOCK_MODES),
     Param('lockstep_timeout', 0.25,
           's on the steady clock to wait for the command answering a frame before advancing '
           'with the last valid command held', 0.001, 3600.0),
@@ -79,21 +80,30 @@ class SensorBridge(Node):
         of the default backend, ``sim``, are listed here.
 
     Publishes:
-        joint_states (sensor_msgs/JointState): measured angles, rad, every frame.
+        sensor_batch (aibo_gait_ros/SensorBatch): every batch_frames frames (fewer at a
+            back-switch edge and where the engine answered fewer): each frame's stamp, angles
+            (rad), paw switches, accelerations (m/s^2), back switch and, simulated, ground truth.
+        With publish_frames (default in realtime mode), every frame also on the standard topics:
+        joint_states (sensor_msgs/JointState): measured angles, rad.
         foot_contacts (aibo_gait_ros/FootContacts): paw switches lf rf lh rh.
         imu (sensor_msgs/Imu): linear_acceleration, m/s^2 (no orientation, no gyro).
         back_switch (std_msgs/Bool): true while pressed (every frame, or on every change
             and every ``back_switch_period``).
+        ground_truth/odom (nav_msgs/Odometry): sim only, frame ``field``.
+        And always:
         back_switch/edge (aibo_gait_ros/BackSwitchEdge): once per edge, stamped with the frame
             at which the switch changed; the pause takes effect at that stamp.
-        ground_truth/odom (nav_msgs/Odometry): sim only, frame ``field``.
         clock (rosgraph_msgs/Clock): accelerated mode only: the robot's sim time (every
             frame, or every ``clock_period``).
 
     Subscribes:
-        joint_commands (sensor_msgs/JointState): 12 target positions, rad. Unknown or missing
-            names, unequal lengths, NaN or targets outside the joint limits are rejected with a
-            logged reason naming the joint; the last valid command is held.
+        joint_command_batch (trajectory_msgs/JointTrajectory): the walking engine's answer to
+            the sensor batch ending at frame t: the targets of frames t, t + 8 ms, ... Joint
+            names that are not the 12, points not one frame apart, NaN or targets outside the
+            joint limits reject the whole batch with a logged reason; the last valid command
+            is held.
+        joint_commands (sensor_msgs/JointState): 12 target positions, rad, for the frame of its
+            stamp (another engine's, one frame at a time); checked likewise.
 
     Services called:
         fitness_assessor/pause (std_srvs/SetBool): true on back-switch press, false on release;
@@ -163,6 +173,10 @@ class SensorBridge(Node):
         self._warned: dict[str, float] = {}
         self.frames = 0
         self.lock = LockStep(timeout)
+        # realtime: the commands by the frame they answer, and the answers' latency
+        self.realtime = RealtimeCommands(FRAME_NS)
+        self.latency = LatencyStats()
+        self.last_frame_ns = 0
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._service_pause_queue, clock=self.steady)
         if self.mode == 'accelerated':
@@ -187,6 +201,7 @@ class SensorBridge(Node):
         stamp = (float_to_stamp(sim_t) if self.mode == 'accelerated'
                  else self.get_clock().now().to_msg())
         self.last_sim_t = sim_t
+        self.last_frame_ns = time_to_ns(stamp)
         if self.clock_pub is not None and (sim_t >= self.next_clock
                                            or sim_t < self.next_clock - self.clock_period):
             self.clock_pub.publish(self.frame_msgs.clock(stamp))
@@ -226,6 +241,8 @@ class SensorBridge(Node):
         stamps = [s for _, s in self.pending]
         self.pending = []
         self.batch_pub.publish(self.batch_msgs.serialize(frames, stamps))
+        if self.mode != 'accelerated':
+            self.latency.sent(time_to_ns(stamps[-1]), self.steady.now().nanoseconds * 1e-9)
 
     def _step(self, command) -> SensorFrame:
         """One 8 ms frame with ``command``; while powered off, at wall-clock pace."""
@@ -286,8 +303,8 @@ class SensorBridge(Node):
             return
         self.started = True
         if self.mode != 'accelerated':
-            self.held = commands[0]
-            self.queue = deque(commands[1:])
+            self.latency.answered(first_ns, self.steady.now().nanoseconds * 1e-9)
+            self.realtime.put(first_ns, commands)
             return
         if not self.lock.answers(first_ns):
             return                            # stale: that frame is already stepped
@@ -380,10 +397,12 @@ class SensorBridge(Node):
             self._advance()
 
     def _realtime_tick(self) -> None:
-        """Realtime mode: a frame every 8 ms with the next command given (else the held one);
-        a batch every batch_frames frames."""
-        if self.queue:
-            self.held = self.queue.popleft()
+        """Realtime mode: a frame every 8 ms with the command answering the last frame if it
+        came in time (else the held one: a missed frame); a batch every batch_frames frames."""
+        if self.started:
+            command = self.realtime.take(self.last_frame_ns)
+            if command is not None:
+                self.held = command
         command = self.held if self.held is not None else self.frame.joint_positions
         self._record(self._step(command))
         if len(self.pending) >= self.batch_frames:
@@ -420,8 +439,16 @@ class SensorBridge(Node):
         self.pause_future.add_done_callback(lambda _f: self._service_pause_queue())
 
     def close(self) -> None:
+        if self.mode == 'accelerated':
+            extra = f'{self.lock.timeouts} lock-step timeouts'
+        else:
+            lat = self.latency.summary()
+            extra = (f'{self.realtime.missed} frames missed (their command late or lost), '
+                     f'answer latency p50 {lat["p50"] * 1e3:.2f} ms p99 '
+                     f'{lat["p99"] * 1e3:.2f} ms max {lat["max"] * 1e3:.2f} ms over '
+                     f'{lat["count"]} batches')
         self.get_logger().info(f'{self.frames} frames published, {self.rejected} commands '
-                               f'rejected, {self.lock.timeouts} lock-step timeouts')
+                               f'rejected, {extra}')
         self.backend.close()
 
 

@@ -31,6 +31,8 @@ from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import WAIT_FOR_READERS, StartGate, has_readers, readers
 
+#: what paces the engine's frames in realtime mode (see the parameter pace)
+PACES = ('sensor_batch', 'timer')
 PARAMETERS = (
     EXECUTOR,
     Param('robot', 'ers7', 'the robot model (config/robots/<robot>.yaml)', choices=ROBOT_NAMES),
@@ -41,9 +43,14 @@ PARAMETERS = (
           'a gait-table YAML (config/gait_tables/): its gait sets are blended by the requested '
           "direction at every step start until a gait_parameters message arrives; '': none"),
     Param('clock_mode', 'accelerated',
-          'accelerated: answer each joint_states frame with the command for the next frame, '
-          'stamped like the frame (lock-step with the bridge); realtime: an own 8 ms timer '
-          '(steady clock)', choices=CLOCK_MODES),
+          'accelerated: sim time, in lock-step with the bridge (hold, start_time, wait_for_* '
+          'apply); realtime: wall-clock time, frames paced by the robot (or pace timer)',
+          choices=CLOCK_MODES),
+    Param('pace', 'sensor_batch',
+          "realtime mode: answer each sensor_batch (the robot's frames pace the engine, as "
+          'OPEN-R asks for each buffer of joint commands), or timer: an own 8 ms steady-clock '
+          'timer publishing joint_commands every frame (for a stack without the sensor bridge); '
+          'accelerated mode always answers sensor_batch', choices=PACES),
     Param('cmd_vel_timeout', 0.0,
           's of node clock without cmd_vel after which the request falls back to standing; '
           '0: never', 0.0, 3600.0),
@@ -66,9 +73,9 @@ PARAMETERS = (
           "with the current one; without the assessor's progress: without waiting for it)",
           0.0, 3600.0),
     Param('batch_frames', 4,
-          'accelerated mode: frames answered per sensor_batch (the OPEN-R buffer of four 8 ms '
-          'frames): the commands for the batch\'s last frame and the frames after it, fewer '
-          'where a hold or start_time stops them; 1: every frame on its own', 1, 16),
+          'frames answered per sensor_batch (the OPEN-R buffer of four 8 ms frames): the '
+          "commands for the batch's last frame and the frames after it, fewer where a hold "
+          'or start_time stops them; 1: every frame on its own', 1, 16),
     Param('publish_frames', None,
           'also publish step_phase for every frame (for other stacks); default: in realtime '
           'mode only (the learn graph reads step_phase_batch)',
@@ -90,12 +97,12 @@ class WalkingEngineNode(Node):
         {PARAMETERS}
 
     Publishes:
-        joint_command_batch (trajectory_msgs/JointTrajectory): accelerated mode: the answer to a
-            sensor_batch ending at frame t: the 12 joint targets (rad) of frames t, t + 8 ms, ...
-            (one point each, time_from_start k × 8 ms), header.stamp t.
+        joint_command_batch (trajectory_msgs/JointTrajectory): the answer to a sensor_batch
+            ending at frame t: the 12 joint targets (rad) of frames t, t + 8 ms, ... (one
+            point each, time_from_start k × 8 ms), header.stamp t.
         step_phase_batch (aibo_gait_ros/StepPhaseBatch): the step clock of those frames: gait
             id, step index, phase, step start, the request as asked and as executed.
-        joint_commands (sensor_msgs/JointState): realtime mode: 12 joint targets every 8 ms.
+        joint_commands (sensor_msgs/JointState): pace timer: 12 joint targets every 8 ms.
         step_phase (aibo_gait_ros/StepPhase): every frame, with publish_frames (realtime mode).
 
     Subscribes:
@@ -105,8 +112,8 @@ class WalkingEngineNode(Node):
             it takes over at the next step start at or after its header stamp (node clock;
             a zero stamp: the next step start), so that a learning run switches gaits at the
             same sim time in every run.
-        sensor_batch (aibo_gait_ros/SensorBatch): accelerated mode: the frames to answer (only
-            their stamps are read).
+        sensor_batch (aibo_gait_ros/SensorBatch): the frames to answer (only their stamps
+            are read); not with pace timer.
         fitness (aibo_gait_ros/FitnessReport), fitness/progress (aibo_gait_ros/FitnessProgress):
             with hold_for_next_gait only.
     """
@@ -125,6 +132,7 @@ class WalkingEngineNode(Node):
         self.last_cmd_time = None
         self.rejected = 0
         accelerated = self.mode == 'accelerated'
+        self.answers_batches = accelerated or v['pace'] == 'sensor_batch'
         self.wait_gait = bool(v['wait_for_gait']) and accelerated
         self.wait_cmd = bool(v['wait_for_cmd_vel']) and accelerated
         self.batch_frames = int(v['batch_frames'])
@@ -136,9 +144,9 @@ class WalkingEngineNode(Node):
             hold_timeout=float(v['hold_timeout']))
         self._first_targets = None          # before start_time: the first frame's targets
 
-        # accelerated: command batches answering sensor batches; realtime: a command a frame
+        # command batches answering sensor batches, or (pace timer) a command a frame
         self.cmd_pub = (self.create_publisher(JointTrajectory, 'joint_command_batch',
-                                              reliable_qos(10)) if accelerated else
+                                              reliable_qos(10)) if self.answers_batches else
                         self.create_publisher(JointState, 'joint_commands', reliable_qos(10)))
         # 2 s of frames, as deep as its consumers' subscriptions (see sensor_bridge)
         self.phase_pub = self.create_publisher(StepPhaseBatch, 'step_phase_batch',
@@ -160,13 +168,15 @@ class WalkingEngineNode(Node):
             self.create_subscription(FitnessProgress, 'fitness/progress', self._on_progress,
                                      latched_qos())
             self.create_timer(0.05, self._check_hold, clock=self.steady)
-        if accelerated:
+        if self.answers_batches:
             subscribe_fields(self, SensorBatch, 'sensor_batch', self._on_batch, reliable_qos(10),
                              BATCH_STAMP_FIELDS)
         else:
             self.create_timer(FRAME_DT, self._on_timer, clock=self.steady)
-        self.get_logger().info(f'{self.robot.name}: gait {gait.gait_id} from {path}, '
-                               f'{self.mode} clock')
+        self.get_logger().info(
+            f'{self.robot.name}: gait {gait.gait_id} from {path}, {self.mode} clock, '
+            + (f'answering sensor_batch with {self.batch_frames} frame(s)'
+               if self.answers_batches else 'own 8 ms timer'))
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         v = twist_to_array(msg)
@@ -305,7 +315,7 @@ class WalkingEngineNode(Node):
                                                          stamp=ns_to_stamp(now_ns)))
 
     def _on_timer(self) -> None:
-        """Realtime mode: a frame on the engine's own 8 ms timer."""
+        """Pace timer: a frame on the engine's own 8 ms timer."""
         now_ns = self.get_clock().now().nanoseconds
         stamp = float_to_stamp(now_ns * 1e-9)
         out = self._step(time_to_ns(stamp))

@@ -5,6 +5,7 @@
 /**/fitness_assessor:
   ros__parameters:
     executor: single_threaded
+    input: batch
     robot: ers7
     alpha: 0.1
     beta: 20.0

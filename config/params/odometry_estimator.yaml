@@ -6,6 +6,7 @@
   ros__parameters:
     executor: single_threaded
     robot: ers7
+    input: batch
     legs: [lh, rh]
     segmentation: step_phase
     reference_foot: left

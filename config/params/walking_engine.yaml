@@ -9,6 +9,7 @@
     gait_file: ''
     gait_table: ''
     clock_mode: accelerated
+    pace: sensor_batch
     cmd_vel_timeout: 0.0
     wait_for_gait: false
     wait_for_cmd_vel: false

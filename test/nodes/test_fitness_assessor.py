@@ -14,6 +14,8 @@ from aibo_gait_ros.core.fitness.config import FitnessConfig, fitness_odometry_fo
 DEFAULT = FitnessConfig(fitness_odometry=fitness_odometry_for('ers7'))
 from aibo_gait_ros.core.odometry.steps import PhaseSample, StepResult
 
+#: these tests feed the standard per-frame topics one message at a time
+FRAMES = ['-p', 'input:=frames']
 DT = 0.008
 STEP = 60            # frames a step (0.48 s)
 REQ = np.array([0.3, 0.0, 0.0])
@@ -161,7 +163,7 @@ def _same(msg, res):
 
 def test_report_matches_the_core(ros, start_node):
     """6 s of a walking individual: one report, field by field the core's (eqs. 13–15)."""
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0)
@@ -180,7 +182,7 @@ def test_robot_parameter_sets_the_fitness_odometry(ros, start_node):
     swing_forearm's (the forearms read 1.2× the swing x here, so swing_forearm's measured mean
     is 1.1× and its error smaller)."""
     assert fitness_odometry_for('ers210') == 'swing'
-    proc = start_node('fitness_assessor', ros_args=['-p', 'robot:=ers210'])
+    proc = start_node('fitness_assessor', ros_args=[*FRAMES, '-p', 'robot:=ers210'])
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0)
@@ -205,7 +207,7 @@ def test_progress_follows_the_core_and_names_the_newest_report(ros, start_node):
     from aibo_gait_ros.conversions import stamp_to_float, time_to_ns
     from aibo_gait_ros.msg import FitnessProgress
     from aibo_gait_ros.nodes.common import latched_qos
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0)
@@ -245,7 +247,7 @@ def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node, e
     """Pause at 3.52 s, release at 4.48 s: no report for the first attempt; the attempt
     restarts at the first step start after the release (steps of 60 frames: frame 600 = 4.80 s),
     so the window is [4.80 + 2 s, 4.80 + 5 s] (on either executor)."""
-    proc = start_node('fitness_assessor', ros_args=['-p', f'executor:={executor}'])
+    proc = start_node('fitness_assessor', ros_args=[*FRAMES, '-p', f'executor:={executor}'])
     d = Driver(ros)
     d.connect(proc)
     # frames 0..439 walk, 440..559 paused, 560.. walk again (3.52 s = frame 440, 4.48 s = 560)
@@ -266,7 +268,7 @@ def test_pause_mid_window_reports_only_time_after_the_release(ros, start_node, e
 def test_stopped_sensor_stream_gives_sensor_timeout(ros, start_node, executor):
     """The streams stop 1 s into an individual: sensor_timeout (1 s, steady clock) is reported
     (on either executor: the EventsExecutor fires the steady poll timer too)."""
-    proc = start_node('fitness_assessor', ros_args=['-p', 'sensor_timeout:=1.0',
+    proc = start_node('fitness_assessor', ros_args=[*FRAMES, '-p', 'sensor_timeout:=1.0',
                                                     '-p', f'executor:={executor}'])
     d = Driver(ros)
     d.connect(proc)
@@ -282,7 +284,7 @@ def test_stopped_sensor_stream_gives_sensor_timeout(ros, start_node, executor):
 
 def test_fall_is_reported_as_fallen(ros, start_node):
     """Gravity on body +y from 3.0 s (the robot on its side): status fallen at about 4.0 s."""
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev = stream(6.0, fall_at=3.0)
@@ -297,7 +299,7 @@ def test_fall_is_reported_as_fallen(ros, start_node):
 
 def test_too_slow_stretch_lengthens_the_window_by_exactly_its_duration(ros, start_node):
     """A (0, 0, 0) request from 3.0 s to 3.52 s inside the window: the window ends 0.52 s later."""
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev = stream(7.0, slow=(3.0, 3.52))     # frames 375..439: 65 frames = 0.52 s
@@ -360,7 +362,7 @@ def test_press_at_the_window_end_keeps_the_report_in_any_arrival_order(ros, star
     """Window [2, 5] s; pressed at its last frame (5.0 s), released at 6.0 s: the window was
     walked before the pickup, so its report stands — the same as without any pause, however
     the call and the data up to the press interleave — and nothing restarts after the release."""
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev, want = _pickup(625, order, result_delay=result_delay)
@@ -380,7 +382,7 @@ def test_press_a_frame_before_the_window_end_restarts_in_any_arrival_order(
     """Pressed at 4.992 s, one frame before the window end: the attempt is dropped in every
     arrival order; it restarts at the first step start at or after the release 6.0 s (6.24 s),
     so the one report is the window [8.24, 11.24] s."""
-    proc = start_node('fitness_assessor')
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
     d = Driver(ros)
     d.connect(proc)
     ev, want = _pickup(624, order)

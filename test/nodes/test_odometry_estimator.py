@@ -15,6 +15,8 @@ from aibo_gait_ros.core.odometry.pose import extrapolate
 from aibo_gait_ros.core.odometry.steps import FRAME_GAP
 from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 
+#: these tests feed the standard per-frame topics one message at a time
+FRAMES = ['-p', 'input:=frames']
 FIELDS = ('measured', 'measured_swing', 'measured_exact', 'measured_forearm', 'measured_rigid',
           'requested', 'executed')
 
@@ -138,7 +140,7 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial, tmp_pat
     """A simulated stream in over DDS: every StepOdometry equals the core's step; odom is
     REP-105; ``step_log`` holds every published step, read back equal to the core's."""
     log = tmp_path / 'steps.jsonl'
-    proc = start_node('odometry_estimator', ros_args=['-p', 'robot:=ers7',
+    proc = start_node('odometry_estimator', ros_args=[*FRAMES, '-p', 'robot:=ers7',
                                                       '-p', f'step_log:={log}'])
     h = _Harness(ros)
     h.wait_connected(proc)
@@ -182,7 +184,7 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial, tmp_pat
 def test_bad_frames_are_logged_skipped_and_mark_their_steps(ros, start_node, trial):
     """NaN, short, misnamed and truncated (garbage bytes) joint_states: logged with a reason,
     skipped, their steps frame_gap."""
-    proc = start_node('odometry_estimator')
+    proc = start_node('odometry_estimator', ros_args=FRAMES)
     h = _Harness(ros)
     h.wait_connected(proc)
     bad = {40: 'truncated', 100: 'nan', 180: 'short', 260: 'unknown'}
@@ -206,7 +208,7 @@ def test_frames_without_the_front_legs_still_measure_the_hind_feet(ros, start_no
     """joint_states with the hind joints only (frames 90–94): the frames count for the hind
     feet, their step's measured_forearm is NaN with a warning, every step equals the core's.
     The forearms need the hind legs' switches: legs [lf, rf] with forearm on is refused."""
-    proc = start_node('odometry_estimator')
+    proc = start_node('odometry_estimator', ros_args=FRAMES)
     h = _Harness(ros)
     h.wait_connected(proc)
     holes = set(range(90, 95))
@@ -225,11 +227,13 @@ def test_frames_without_the_front_legs_still_measure_the_hind_feet(ros, start_no
     assert holed.step.valid and holed.odom.source == 'forward'
     assert (f'odom_source rigid measured nothing in step {holed.step.step_index}'
             in proc.output()), proc.output()
-    bad = start_node('odometry_estimator', ros_args=['-p', 'legs:=[lf, rf]'], name='front_legs')
+    bad = start_node('odometry_estimator', ros_args=[*FRAMES, '-p', 'legs:=[lf, rf]'],
+                     name='front_legs')
     bad.proc.wait(30.0)
     assert bad.proc.returncode not in (0, None)
     assert 'legs must be [lh, rh]' in bad.output(), bad.output()
-    hind = start_node('odometry_estimator', ros_args=['-p', 'forearm:=false'], name='hind_only')
+    hind = start_node('odometry_estimator', ros_args=[*FRAMES, '-p', 'forearm:=false'],
+                      name='hind_only')
     hind.proc.wait(30.0)
     assert hind.proc.returncode == 2
     assert 'odom_source rigid needs forearm true' in hind.output(), hind.output()
@@ -244,7 +248,7 @@ def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_
                               odom_source='rigid', scale=(0.9, 1.2, 1.1),
                               cross=(0.0, 0.07, 0.0), twist_variance=(1e-4, 2e-4, 3e-3))
     path = save_calibration(cal, tmp_path / 'cal.yaml')
-    proc = start_node('odometry_estimator', ros_args=['-p', f'calibration_file:={path}'])
+    proc = start_node('odometry_estimator', ros_args=[*FRAMES, '-p', f'calibration_file:={path}'])
     assert proc.wait_for_output('calibration'), proc.output()
     h = _Harness(ros)
     h.wait_connected(proc)
@@ -274,7 +278,7 @@ def test_calibration_file_scales_odom_like_the_core(ros, start_node, trial, tmp_
 
 def test_an_unwritable_step_log_exits_with_a_one_line_reason(start_node, tmp_path):
     proc = start_node('odometry_estimator',
-                      ros_args=['-p', f'step_log:={tmp_path / "no" / "such" / "dir.jsonl"}'])
+                      ros_args=[*FRAMES, '-p', f'step_log:={tmp_path / "no" / "such" / "dir.jsonl"}'])
     proc.proc.wait(30.0)
     assert proc.proc.returncode not in (0, None)
     assert 'step_log' in proc.output() and 'No such file' in proc.output(), proc.output()
@@ -283,7 +287,7 @@ def test_an_unwritable_step_log_exits_with_a_one_line_reason(start_node, tmp_pat
 def test_a_bad_calibration_file_exits_with_a_one_line_reason(start_node, tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('scale: {x: 1.0, y: 0.0, theta: 1.0}\n')
-    proc = start_node('odometry_estimator', ros_args=['-p', f'calibration_file:={bad}'])
+    proc = start_node('odometry_estimator', ros_args=[*FRAMES, '-p', f'calibration_file:={bad}'])
     proc.proc.wait(30.0)
     assert proc.proc.returncode not in (0, None)
     assert 'scale must be three positive numbers' in proc.output(), proc.output()

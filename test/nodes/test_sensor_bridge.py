@@ -194,6 +194,44 @@ def test_realtime_mode_streams_at_wall_clock_without_commands(ros, start_node):
     assert abs(now - time_to_ns(frames[-1].header.stamp)) < 5e9       # wall-clock stamps, not sim time
 
 
+def test_realtime_foreign_subscriber_receives_every_frame(ros, start_node):
+    """Real-time mode, batch 4, the walking engine answering the bridge's batches: a plain
+    rclpy node on the standard per-frame topics (joint_states, imu, foot_contacts) receives
+    every frame that went out in the sensor batches, one message each, with the same stamps;
+    the engine's commands reach the robot (it restarts in the commanded pose)."""
+    from sensor_msgs.msg import Imu
+
+    from aibo_gait_ros.conversions import batch_stamps_ns
+    from aibo_gait_ros.msg import FootContacts, SensorBatch
+    bridge = start_node('sensor_bridge', ros_args=['-p', 'clock_mode:=realtime',
+                                                   '-p', 'field_protocol:=false'])
+    engine = start_node('walking_engine', ros_args=['-p', 'clock_mode:=realtime'])
+    node = ros.node('foreign_stack')
+    got: dict[str, list[int]] = {'joint_states': [], 'imu': [], 'foot_contacts': []}
+    batched: list[int] = []
+    for topic, kind in (('joint_states', JointState), ('imu', Imu),
+                        ('foot_contacts', FootContacts)):
+        node.create_subscription(kind, topic, lambda m, t=topic: got[t].append(
+            time_to_ns(m.header.stamp)), 1000)
+    node.create_subscription(SensorBatch, 'sensor_batch',
+                             lambda m: batched.extend(batch_stamps_ns(m)), 1000)
+    assert ros.spin_until(lambda: 'first command: robot restarted' in bridge.output(),
+                          30.0), bridge.output() + engine.output()
+    # 2.5 s of frames stamped (this test's single-threaded executor may lag behind the
+    # stream on a loaded machine: it waits for the messages, not for the clock)
+    assert ros.spin_until(lambda: batched and batched[-1] - batched[0] >= 2_500_000_000,
+                          60.0), bridge.output()
+    # the frames of the batches from 1 s on (the first second: discovery of this node's
+    # subscriptions), each of which must have come on every per-frame topic
+    window = [s for s in batched if s >= batched[0] + 1_000_000_000]
+    assert len(window) >= 50, len(window)    # 187 at 125 Hz; a loaded machine skips ticks
+    assert ros.spin_until(lambda: all(window[-1] in v for v in got.values()), 30.0)
+    for topic, stamps in got.items():
+        seen = [s for s in stamps if window[0] <= s <= window[-1]]
+        assert seen == window, topic
+    assert bridge.alive() and engine.alive()
+
+
 class BatchAnswerer:
     """A test node speaking the batched protocol: answers each sensor_batch ending at frame t
     with a joint_command_batch of ``points`` commands for t, t + 8 ms, ..."""

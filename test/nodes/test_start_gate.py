@@ -75,10 +75,12 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
     # the test's node fitness_listener is the assessor's fitness reader; the odometry
     # estimator has its reader
     # (the assessor) as soon as both run
+    # the per-frame inputs (SensorStreams publishes the standard topics one by one)
+    frames_in = ['-p', 'input:=frames']
     odometry = start_node('odometry_estimator',
-                          ros_args=[*ex, '-p', 'wait_for_readers:=[fitness_assessor]'])
+                          ros_args=[*ex, *frames_in, '-p', 'wait_for_readers:=[fitness_assessor]'])
     assessor = start_node('fitness_assessor',
-                          ros_args=[*ex, '-p', 'wait_for_readers:=[fitness_listener]'])
+                          ros_args=[*ex, *frames_in, '-p', 'wait_for_readers:=[fitness_listener]'])
     assert ros.spin_until(lambda: '[INFO]' in odometry.output()
                           and '[INFO]' in assessor.output(), 30.0)
     ros.spin_for(2.0)
@@ -107,8 +109,8 @@ def test_engine_answers_only_once_the_graph_is_connected(ros, start_node, execut
 
 
 @pytest.mark.parametrize('node, waits_for', [
-    ('fitness_assessor', 'an imu sample'),
-    ('odometry_estimator', 'a joint_states message'),
+    ('fitness_assessor', 'a message on sensor_batch'),
+    ('odometry_estimator', 'a message on sensor_batch'),
 ])
 def test_a_gate_still_shut_after_gate_timeout_ends_the_process(ros, start_node, node, waits_for):
     """``gate_timeout`` 2 s and no inputs at all: the node exits with code 3 and a one-line

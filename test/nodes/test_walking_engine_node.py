@@ -57,8 +57,10 @@ def test_gait_switch_at_step_start_and_bad_gait_rejected(ros, start_node):
 
 
 def test_realtime_mode_publishes_on_its_own_timer(ros, start_node):
-    """In realtime mode commands come at about 125 Hz without any joint_states input."""
-    engine = start_node('walking_engine', ros_args=['-p', 'clock_mode:=realtime'])
+    """pace timer (a stack without the sensor bridge): in realtime mode commands come at about
+    125 Hz without any sensor input."""
+    engine = start_node('walking_engine', ros_args=['-p', 'clock_mode:=realtime',
+                                                    '-p', 'pace:=timer'])
     node = ros.node('rt_listener')
     got: list[JointState] = []
     node.create_subscription(JointState, 'joint_commands', got.append, 100)

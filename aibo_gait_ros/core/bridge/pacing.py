@@ -4,11 +4,15 @@ Accelerated mode (docs/design.md, "Lock-step"): each published frame carries its
 bridge advances one frame as soon as the joint command carrying that frame's stamp arrives,
 or, after ``timeout`` seconds on the steady (wall) clock, with the last valid command held —
 sim time is frozen while it waits, so a sim-time timeout would never fire. Real-time mode:
-frames at 125 Hz of the steady clock, as a real robot sends them.
+frames at 125 Hz of the steady clock, as a real robot sends them, each stepped with the command
+that answers its predecessor if it came in time (:class:`RealtimeCommands`), the latency from
+a sensor batch to its answer measured on the way (:class:`LatencyStats`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 #: how frames are paced: in lock-step with the walking engine on the robot's own sim time, or at
 #: wall-clock pace as with a real robot (the sensor bridge's and the walking engine's clock_mode)
@@ -63,3 +67,75 @@ class EdgeDetector:
             self.state = value
             return value
         return None
+
+
+class RealtimeCommands:
+    """Real-time mode: the commands the engine gave, by the frame each one answers.
+
+    A command batch answering the sensor batch that ended at frame ``t`` carries the targets
+    for frames ``t, t + 8 ms, ...`` (each point steps the robot from that frame to the next).
+    At each tick the bridge steps the robot from its last frame ``f``; :meth:`take` gives the
+    command for ``f``: the newest one stamped at most half a frame after ``f``. It is *on time*
+    if it is stamped within half a frame of ``f`` (the tick's own clock jitters; a real robot's
+    frames are not exactly 8 ms apart either); otherwise the frame is *missed* and the last
+    command is held, as the robot holds its last joint targets when the next buffer is late.
+    """
+
+    def __init__(self, frame_ns: int) -> None:
+        self.frame_ns = frame_ns
+        self._queue: list[tuple[int, object]] = []    # (stamp ns, command), stamps increasing
+        self.on_time = 0
+        self.missed = 0
+
+    def put(self, first_ns: int, commands: list) -> None:
+        """Commands for frames ``first_ns + k · frame`` (a newer batch replaces overlaps)."""
+        self._queue = [(s, c) for s, c in self._queue if s < first_ns]
+        self._queue += [(first_ns + k * self.frame_ns, c) for k, c in enumerate(commands)]
+
+    def take(self, frame_ns: int):
+        """The command answering frame ``frame_ns``, or None (missed: hold the last one)."""
+        half = self.frame_ns // 2
+        due = [k for k, (s, _) in enumerate(self._queue) if s <= frame_ns + half]
+        if not due:
+            self.missed += 1
+            return None
+        stamp, command = self._queue[due[-1]]
+        del self._queue[:due[-1] + 1]
+        if stamp < frame_ns - half:
+            self.missed += 1
+            return None
+        self.on_time += 1
+        return command
+
+
+class LatencyStats:
+    """Steady-clock latency from publishing a sensor batch to receiving the command batch
+    that answers it (matched by the batch's last frame stamp), in seconds."""
+
+    def __init__(self, keep: int = 100_000) -> None:
+        self._sent: dict[int, float] = {}
+        self.samples: list[float] = []
+        self.keep = keep
+
+    def sent(self, last_ns: int, steady: float) -> None:
+        self._sent[last_ns] = steady
+        if len(self._sent) > 64:                        # unanswered batches are forgotten
+            for k in sorted(self._sent)[:-64]:
+                del self._sent[k]
+
+    def answered(self, first_ns: int, steady: float) -> float | None:
+        t = self._sent.pop(first_ns, None)
+        if t is None:
+            return None
+        if len(self.samples) < self.keep:
+            self.samples.append(steady - t)
+        return steady - t
+
+    def summary(self) -> dict[str, float]:
+        """count, p50, p99 and max (s) of the samples so far."""
+        if not self.samples:
+            return {'count': 0, 'p50': float('nan'), 'p99': float('nan'),
+                    'max': float('nan')}
+        a = np.asarray(self.samples)
+        return {'count': len(a), 'p50': float(np.percentile(a, 50)),
+                'p99': float(np.percentile(a, 99)), 'max': float(a.max())}

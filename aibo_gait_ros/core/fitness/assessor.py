@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -153,9 +154,20 @@ class FitnessAssessor:
 
     def on_phase(self, sample: PhaseSample) -> list[FitnessResult]:
         """A ``step_phase`` sample (every frame)."""
+        self._phase(sample)
+        return self._flush()
+
+    def on_phases(self, samples: Sequence[PhaseSample]) -> list[FitnessResult]:
+        """A batch of ``step_phase`` samples (a ``step_phase_batch``), in order: the results
+        of :meth:`on_phase` sample by sample."""
+        for sample in samples:
+            self._phase(sample)
+        return self._flush()
+
+    def _phase(self, sample: PhaseSample) -> None:
         cfg = self.config
         if sample.stamp <= self._phase_frontier:
-            return self._flush()
+            return
         self._phase_frontier = sample.stamp
         self._seen['phase'] = True
         self._current_gait = sample.gait_id
@@ -187,7 +199,6 @@ class FitnessAssessor:
             att.starts.append((int(sample.step_index), sample.stamp))
         self._apply_cut()
         self._check()
-        return self._flush()
 
     def on_step(self, step: StepResult) -> list[FitnessResult]:
         """A ``step_odometry`` result (arrives after the step's phase samples)."""
@@ -211,6 +222,29 @@ class FitnessAssessor:
         self._imu_a.append(acc)
         if self._attempt is None and len(self._imu_t) > 1000:
             self._prune(stamp)      # nothing to assess: keep only the last second
+        self._check()
+        return self._flush()
+
+    def on_imu_many(self, stamps: Sequence[float], a: np.ndarray) -> list[FitnessResult]:
+        """A batch of accelerometer samples (a ``sensor_batch``): stamps (n,), (n, 3) m/s².
+        The results of :meth:`on_imu` sample by sample: samples not newer than the last are
+        dropped, the fall filter runs sample by sample, the buffers grow by the whole batch."""
+        acc = np.asarray(a, dtype=float)
+        t = [float(x) for x in stamps]
+        if acc.shape != (len(t), 3):
+            raise FitnessError(f'accelerations must be ({len(t)}, 3), got {acc.shape}')
+        rows = [k for k in range(len(t)) if t[k] > (t[k - 1] if k else self._imu_frontier)
+                and t[k] > self._imu_frontier]
+        if not rows:
+            return self._flush()
+        self._seen['imu'] = True
+        for k in rows:
+            self._detect_fall(t[k], acc[k])
+            self._imu_frontier = t[k]
+        self._imu_t += [t[k] for k in rows]
+        self._imu_a += list(acc[rows])
+        if self._attempt is None and len(self._imu_t) > 1000:
+            self._prune(t[rows[-1]])
         self._check()
         return self._flush()
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -161,10 +162,64 @@ class OdometryEstimator:
         self._store(stamp, contact=(bool(left), bool(right)))
         return self._process()
 
+    def add_frames(self, stamps: Sequence[float], left: np.ndarray, right: np.ndarray,
+                   contacts: np.ndarray, front: np.ndarray | None = None,
+                   front_ok: np.ndarray | None = None) -> list[StepUpdate]:
+        """A batch of n frames (a ``sensor_batch``): stamps (n,), hind paw positions (n, 2|3)
+        each, hind paw switches (n, 2) (left, right), optionally the front legs' angles
+        (n, 2, 3) with ``front_ok`` (n,) saying which rows carry them. The steps it completes
+        are those that the same frames added one by one would complete, with the same
+        results (the buffers hold the same rows; steps close after the whole batch)."""
+        t = [float(x) for x in stamps]
+        n = len(t)
+        pl, pr = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
+        con = np.asarray(contacts, dtype=bool)
+        if pl.shape[:1] != (n,) or pr.shape != pl.shape or pl.ndim != 2 or \
+                pl.shape[1] not in (2, 3) or con.shape != (n, 2):
+            raise OdometryError(f'a batch of {n} frames needs (n, 2|3) positions and (n, 2) '
+                                f'contacts, got {pl.shape}, {pr.shape}, {con.shape}')
+        if front is not None:
+            front = np.asarray(front, dtype=float)
+            if front.shape != (n, 2, 3):
+                raise OdometryError(f'front angles must be ({n}, 2, 3), got {front.shape}')
+        ok = np.ones(n, dtype=bool) if front_ok is None else np.asarray(front_ok, dtype=bool)
+        in_order = (not self._pending and n > 0
+                    and all(b > a for a, b in zip(t, t[1:]))
+                    and (not self._stamps or _key(t[0]) > _key(self._stamps[-1]))
+                    and t[0] >= self._horizon - 1e-6)
+        if not in_order:      # out of order, duplicates or half-received frames: one by one
+            for k in range(n):
+                self._store(t[k], left=pl[k], right=pr[k], contact=(bool(con[k, 0]),
+                                                                    bool(con[k, 1])),
+                            front=front[k] if front is not None and ok[k] else None)
+            return self._process()
+        # the common case, the next frames in order: append the rows as _store would
+        self._stamps += t
+        self._left += list(pl[:, :2].copy())
+        self._right += list(pr[:, :2].copy())
+        self._front += [front[k].copy() if front is not None and ok[k] else None
+                        for k in range(n)]
+        self._cl += con[:, 0].tolist()
+        self._cr += con[:, 1].tolist()
+        self._pos_frontier = max(self._pos_frontier, t[-1])
+        self._con_frontier = max(self._con_frontier, t[-1])
+        return self._process()
+
+    def add_phases(self, samples: Sequence[PhaseSample]) -> list[StepUpdate]:
+        """A batch of ``step_phase`` samples (a ``step_phase_batch``), in order; the steps
+        they complete, as :meth:`add_phase` one by one would."""
+        for sample in samples:
+            self._phase(sample)
+        return self._process()
+
     def add_phase(self, sample: PhaseSample) -> list[StepUpdate]:
         """A ``step_phase`` sample. In contact mode only its request and gait id are used."""
+        self._phase(sample)
+        return self._process()
+
+    def _phase(self, sample: PhaseSample) -> None:
         if self._phase_stamps and sample.stamp <= self._phase_stamps[-1]:
-            return []   # a duplicate or out-of-order phase sample: the step clock is monotone
+            return      # a duplicate or out-of-order phase sample: the step clock is monotone
         self._phases.append(sample)
         self._phase_stamps.append(sample.stamp)
         if self.config.segmentation == 'phase' and sample.step_start:
@@ -173,7 +228,6 @@ class OdometryEstimator:
                 self._steps.append(_Step(prev.stamp, sample.stamp, prev.gait_id,
                                          int(prev.step_index)))
             self._last_start = sample
-        return self._process()
 
     @property
     def state(self) -> OdomState:

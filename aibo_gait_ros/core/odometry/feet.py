@@ -13,16 +13,20 @@ class HindFeet:
     """Adapter from measured joint angles to hind-paw positions (forward kinematics).
 
     ``forward(leg, angles (3,)) -> (3,)`` is any callable with the signature of
-    ``LegKinematics(robot).forward``; ``legs`` the (left, right) pair, default the hind legs
+    ``LegKinematics(robot).forward``, ``forward_many`` optionally its batch form
+    (``LegKinematics.forward_many``: (n, 3) angles → (n, 3) positions) for
+    :meth:`positions_many`; ``legs`` the (left, right) pair, default the hind legs
     (``lh``, ``rh``). Angles come as a mapping joint name → rad
     (``lh_rotator`` …) or a (12,) array ordered as ``JOINT_NAMES``.
     """
 
     def __init__(self, forward: Callable[[str, np.ndarray], np.ndarray],
-                 legs: tuple[str, str] = ('lh', 'rh')) -> None:
+                 legs: tuple[str, str] = ('lh', 'rh'),
+                 forward_many: Callable[[str, np.ndarray], np.ndarray] | None = None) -> None:
         if len(legs) != 2 or legs[0] == legs[1]:
             raise OdometryError(f'legs must be two different legs (left, right), got {legs}')
         self._forward = forward
+        self._forward_many = forward_many
         self.legs = tuple(legs)
 
     @property
@@ -36,6 +40,24 @@ class HindFeet:
         q = leg_angles(angles, self.legs)
         return (np.asarray(self._forward(self.legs[0], q[0]), dtype=float),
                 np.asarray(self._forward(self.legs[1], q[1]), dtype=float))
+
+
+    def positions_many(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(left (n, 3), right (n, 3)) paw positions, m, for (n, 12) angles in
+        ``JOINT_NAMES`` order: a whole batch of frames at once (each row equals
+        :meth:`positions` of that frame)."""
+        a = np.asarray(angles, dtype=float)
+        if a.ndim != 2 or a.shape[1] != len(JOINT_NAMES):
+            raise OdometryError(f'angles must be (n, {len(JOINT_NAMES)}), got {a.shape}')
+        out = []
+        for leg in self.legs:
+            i = JOINT_NAMES.index(f'{leg}_{JOINTS[0]}')
+            if self._forward_many is not None:
+                out.append(self._forward_many(leg, a[:, i:i + 3]))
+            else:                  # only the per-frame callable: frame by frame
+                out.append(np.array([self._forward(leg, row) for row in a[:, i:i + 3]],
+                                    dtype=float).reshape(-1, 3))
+        return out[0], out[1]
 
 
 def leg_angles(angles: Mapping[str, float] | np.ndarray | Sequence[float],

@@ -71,6 +71,14 @@ class Forearms:
         """(2, 3) front-leg angles, rad."""
         return leg_angles(angles, FRONT_LEGS)
 
+    def angles_many(self, angles: np.ndarray) -> np.ndarray:
+        """(n, 2, 3) front-leg angles, rad, of (n, 12) angles in ``JOINT_NAMES`` order."""
+        a = np.asarray(angles, dtype=float)
+        if a.ndim != 2 or a.shape[1] != len(JOINT_NAMES):
+            raise ValueError(f'angles must be (n, {len(JOINT_NAMES)}), got {a.shape}')
+        first = [JOINT_NAMES.index(f'{leg}_{JOINTS[0]}') for leg in FRONT_LEGS]
+        return np.stack([a[:, i:i + 3] for i in first], axis=1)
+
     def speed(self, stamps: np.ndarray | Sequence[float], front: np.ndarray,
               hind_left: np.ndarray | Sequence[bool], hind_right: np.ndarray | Sequence[bool]
               ) -> np.ndarray:

@@ -127,6 +127,26 @@ class LegKinematics:
         v = self._forward_m(float(q[0]), float(q[1]), float(q[2]), self._point_m(leg, point))
         return self._mirror[leg] * (self._hip_m + v)
 
+    def forward_many(self, leg: str, angles: np.ndarray) -> np.ndarray:
+        """(n, 3) body-frame paw centres (m) for (n, 3) joint angles: :meth:`forward` over
+        rows, in numpy (the odometry's per-batch kinematics); the same operations in the same
+        order as :meth:`forward`, so each row equals its single-frame result."""
+        q = np.asarray(angles, dtype=float)
+        if q.ndim != 2 or q.shape[1] != 3:
+            raise ValueError(f'angles must be (n, 3), got {q.shape}')
+        c = self._point_m(leg, None)
+        k = self._knee
+        c3, s3 = np.cos(q[:, 2]), np.sin(q[:, 2])
+        wx = k[0] + c3 * c[0] - s3 * c[2]
+        wy = k[1] + c[1]
+        wz = k[2] + s3 * c[0] + c3 * c[2]
+        c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
+        uy = c2 * wy - s2 * wz
+        uz = s2 * wy + c2 * wz
+        c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
+        v = np.stack([c1 * wx - s1 * uz, uy, s1 * wx + c1 * uz], axis=1)
+        return self._mirror[leg] * (self._hip_m + v)
+
     def knee(self, leg: str, angles: np.ndarray) -> np.ndarray:
         """Body-frame position (m) of the knee joint (front: elbow)."""
         return self.forward(leg, angles, point=np.zeros(3))

@@ -1,4 +1,24 @@
-"""(docstring replaced)"""
+"""One gait on the simulator without ROS: the numbers ``aibo-gait evaluate --json`` prints.
+
+:func:`run_trial` is the whole pipeline of the node graph in one process and one loop, in
+lock-step like the accelerated mode: the :class:`~aibo_gait_ros.core.engine.walking.
+WalkingEngine` answers each :class:`~aibo_gait_ros.core.sim.aibo_sim.AiboSim` frame with joint
+targets; the frame's joint angles (forward kinematics of the hind legs) and paw switches, and
+the engine's step phase stamped with the frame's stamp, feed the
+:class:`~aibo_gait_ros.core.odometry.estimator.OdometryEstimator`, whose steps, the step phases
+and the accelerometer feed one :class:`~aibo_gait_ros.core.fitness.assessor.FitnessAssessor`
+per odometry choice. Back-switch edges (the simulator's field protocol) pause and restart the
+assessors, as the sensor bridge does through ``fitness_assessor/pause``. The returned
+:class:`Trial` keeps every frame's ground truth so that benchmarks and tests can compare.
+
+:func:`evaluate_gait` turns a trial into the fields of ``aibo-gait evaluate --json``
+(docs/learning.md). Ground-truth speed is the trunk's displacement over the assessed window
+(the last ``seconds − ignore`` seconds; the paper ignores the first 2 s of each 5 s trial)
+expressed in the robot's mean heading, divided by the window's duration. ``fitness``,
+``error`` and ``speed_odometry`` come from the assessor (``speed_odometry`` is the mean
+measured speed of the assessed steps in the chosen odometry, ``speed_odometry_exact`` the
+exact variant's over the same steps).
+"""
 from __future__ import annotations
 
 import dataclasses
