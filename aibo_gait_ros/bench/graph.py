@@ -171,7 +171,7 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
                                   extra_args=(*extra, '--batch-frames', str(frames))))
     core.append(sim_bench.run(seconds=sim_seconds, robot=robot)['real_time_factor'])
     core_rtf = sum(core) / len(core)
-    median = median([r['real_time_factor'] for r in runs])
+    rtf = median([r['real_time_factor'] for r in runs])
     base_median = median([r['real_time_factor'] for r in base])
     best = max(runs, key=lambda r: r['real_time_factor'])
     base_best = max(base, key=lambda r: r['real_time_factor'])
@@ -183,7 +183,7 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
         'executor': executor or LearnOptions.executor,
         'repeats': repeats,
         'batch_frames': batch_frames,
-        'real_time_factor': median,
+        'real_time_factor': rtf,
         'real_time_factors': sorted(r['real_time_factor'] for r in runs),
         'evaluations_per_minute': median([r['evaluations_per_minute'] for r in runs]),
         'baseline': f'the graph with batch_frames {baseline_batch_frames}, alternated with it; '
@@ -192,10 +192,10 @@ def run(evaluations: int = 8, seed: int = 0, field: bool = False, repeats: int =
         'baseline_real_time_factor': base_median,
         'baseline_real_time_factors': sorted(r['real_time_factor'] for r in base),
         'baseline_evaluations_per_minute': median([r['evaluations_per_minute'] for r in base]),
-        'speedup_over_baseline': median / base_median,
+        'speedup_over_baseline': rtf / base_median,
         'sim_core_real_time_factor': core_rtf,
         'sim_core_real_time_factors': core,
-        'graph_to_sim_ratio': median / core_rtf,
+        'graph_to_sim_ratio': rtf / core_rtf,
         'baseline_graph_to_sim_ratio': base_median / core_rtf,
         'cpu_share': best['cpu_share'],
         'cpu_share_total': best['cpu_share_total'],

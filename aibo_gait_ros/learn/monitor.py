@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import threading
-from collections import OrderedDict
 from pathlib import Path
 from typing import Sequence
 
