@@ -13,7 +13,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
@@ -257,6 +256,7 @@ class EngineMessages:
         self._n = -1
         self._phase = TemplateCache(self._phase_template, size=4)
         self._trajectory = TemplateCache(self._trajectory_template, size=8)
+        self._phase_batches = TemplateCache(self._phase_batch_template, size=8)
 
     def command(self, targets: Sequence[float], *, stamp: Time) -> bytes:
         if len(targets) != self._n:     # (stamp may be a CdrReader view: not put in a msg)
@@ -298,20 +298,32 @@ class EngineMessages:
 
     def phase_batch(self, outs: Sequence[EngineOutput], stamps: Sequence[Time]) -> bytes:
         """The step clock of consecutive frames (``outs``, stamped ``stamps``) as one
-        StepPhaseBatch; each frame's values are the per-frame StepPhase's."""
-        m = StepPhaseBatch()
-        m.header.stamp = stamps[0]
-        m.stamps = list(stamps)
-        m.gait_ids = [o.gait_id for o in outs]
-        m.step_index = [int(o.step_index) & 0xFFFFFFFF for o in outs]
-        m.phase = [float(o.phase) for o in outs]
-        m.step_start = [bool(o.step_start) for o in outs]
-        m.requested = [float(v) for o in outs for v in (o.requested[0], o.requested[1],
-                                                         o.requested[2])]
-        m.executed = [float(v) for o in outs for v in (o.executed[0], o.executed[1],
-                                                        o.executed[2])]
-        return serialize_message(m)
+        StepPhaseBatch; each frame's values are the per-frame StepPhase's. One template per
+        batch length and gait ids (their lengths move the fields after them)."""
+        t = self._phase_batches.get(tuple(o.gait_id for o in outs))
+        req: list[float] = []
+        exe: list[float] = []
+        for o in outs:
+            r, e = o.requested, o.executed
+            req += (float(r[0]), float(r[1]), float(r[2]))
+            exe += (float(e[0]), float(e[1]), float(e[2]))
+        return t.pack((stamps[0].sec, stamps[0].nanosec), _stamp_pairs(stamps),
+                      [int(o.step_index) & 0xFFFFFFFF for o in outs],
+                      [float(o.phase) for o in outs], [bool(o.step_start) for o in outs],
+                      req, exe)
 
+    @staticmethod
+    def _phase_batch_template(gait_ids: tuple[str, ...]) -> CdrTemplate:
+        n = len(gait_ids)
+        m = StepPhaseBatch()
+        m.stamps = [Time() for _ in range(n)]
+        m.gait_ids = list(gait_ids)
+        m.step_index = [0] * n
+        m.phase = [0.0] * n
+        m.step_start = [False] * n
+        m.requested, m.executed = [0.0] * (3 * n), [0.0] * (3 * n)
+        return CdrTemplate(m, ('header.stamp', 'stamps', 'step_index', 'phase', 'step_start',
+                               'requested', 'executed'))
 
 
 # --- batches of frames (the batched frame protocol, docs/design.md) -------------------------

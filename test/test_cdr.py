@@ -267,8 +267,17 @@ def test_command_and_phase_batches_round_trip() -> None:
                             step_start=k == 0, requested=(0.6, 0.0, 0.1 * k),
                             executed=(0.3, 0.0, 0.05 * k)) for k in range(3)]
     stamps = [float_to_stamp(12.5 + 0.008 * k) for k in range(3)]
-    samples = step_phase_batch_to_samples(
-        deserialize_message(eng.phase_batch(outs, stamps), StepPhaseBatch))
+    data = eng.phase_batch(outs, stamps)
+    samples = step_phase_batch_to_samples(deserialize_message(data, StepPhaseBatch))
+    # the template's bytes are rclpy's for the same message
+    want = StepPhaseBatch(stamps=stamps, gait_ids=[o.gait_id for o in outs],
+                          step_index=[o.step_index for o in outs],
+                          phase=[o.phase for o in outs], step_start=[o.step_start for o in outs],
+                          requested=[v for o in outs for v in o.requested],
+                          executed=[v for o in outs for v in o.executed])
+    want.header.stamp = stamps[0]
+    from rclpy.serialization import serialize_message
+    assert data == serialize_message(want)
     assert [s.gait_id for s in samples] == ['g', 'gg', 'ggg']
     assert [s.step_start for s in samples] == [True, False, False]
     assert [s.stamp for s in samples] == [t.sec + t.nanosec * 1e-9 for t in stamps]

@@ -121,6 +121,18 @@ def test_same_seed_same_history_with_other_core_busy(reference, tmp_path, domain
     crossed_field_end(out)
 
 
+def test_batch_1_gives_the_same_history(reference, tmp_path, domain_id):
+    """Batching changes how frames travel, not what the robot does: the reference run (batches
+    of 4, cut at the field end's back-switch edges) and the same run frame by frame
+    (--batch-frames 1) give the same history.csv bar the wall-clock column."""
+    ref_out, _ = reference
+    out = tmp_path / 'batch1'
+    r = learn(out, *DETERMINISTIC, '--batch-frames', '1', '--no-final', domain_id=domain_id)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert without_time(history(ref_out)) == without_time(history(out))
+    crossed_field_end(out)
+
+
 def _wait_rows(out: Path, n: int, proc, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
