@@ -157,7 +157,8 @@ def layout(msg: Any) -> tuple[bytes, dict[str, tuple[int, str]]]:
 
 class CdrTemplate:
     """``msg`` serialized once; :meth:`pack` writes the ``fields`` named (in that order, each
-    given as a flat sequence of its values, a single value for a scalar) into a copy."""
+    given as a flat sequence of its values, a single value for a scalar; a sequence of one
+    value may come either way) into a copy."""
 
     def __init__(self, msg: Any, fields: Sequence[str]) -> None:
         data, where = layout(msg)
@@ -182,7 +183,7 @@ class CdrTemplate:
             raise CdrError(f'{len(values)} values for {len(self._packers)} fields')
         buf = self._data
         for (pack_into, off, n), v in zip(self._packers, values):
-            if n == 1:
+            if n == 1 and not hasattr(v, '__len__'):   # a scalar, not a sequence of one
                 pack_into(buf, off, v)
             else:
                 pack_into(buf, off, *v)

@@ -267,6 +267,8 @@ def test_command_and_phase_batches_round_trip() -> None:
                             step_start=k == 0, requested=(0.6, 0.0, 0.1 * k),
                             executed=(0.3, 0.0, 0.05 * k)) for k in range(3)]
     stamps = [float_to_stamp(12.5 + 0.008 * k) for k in range(3)]
+    one = deserialize_message(eng.phase_batch(outs[:1], stamps[:1]), StepPhaseBatch)
+    assert (list(one.gait_ids), list(one.step_index)) == (['g'], [0])   # a batch of one frame
     data = eng.phase_batch(outs, stamps)
     samples = step_phase_batch_to_samples(deserialize_message(data, StepPhaseBatch))
     # the template's bytes are rclpy's for the same message

@@ -23,7 +23,8 @@ from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, EdgeDetec
                                               LatencyStats, LockStep, RealtimeCommands)
 from aibo_gait_ros.core.robot.backend import SensorFrame
 from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
-from aibo_gait_ros.core.robot.joints import JointCommandError, validate_command
+from aibo_gait_ros.core.robot.joints import (JointCommandError, validate_command,
+                                             validate_commands)
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts, SensorBatch
 from trajectory_msgs.msg import JointTrajectory
 from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
@@ -329,7 +330,7 @@ class SensorBridge(Node):
         """A command batch: the targets of the frame it answers and of the frames after it."""
         try:
             first_ns, points = joint_trajectory_to_commands(msg, JOINT_NAMES)
-            commands = [validate_command(JOINT_NAMES, q, self.robot) for q in points]
+            commands = list(validate_commands(points, self.robot))
         except (InputMessageError, JointCommandError) as exc:
             self.rejected += 1
             self._warn_once_per_second(f'rejected a command batch: {exc} (holding the last '

@@ -60,3 +60,23 @@ def validate_command(names: Sequence[str], positions: Sequence[float],
                 f'joint command: joint {n!r} target {q[k]:.4f} rad is outside its limits '
                 f'[{lo[k]:.4f}, {hi[k]:.4f}]')
     return np.clip(q, lo, hi)
+
+
+def validate_commands(commands: np.ndarray, robot: RobotConfig, *,
+                      what: str = 'joint command batch') -> np.ndarray:
+    """(n, 12) joint targets (rad, JOINT_NAMES order, one row a frame) checked at once: every
+    value finite and within the limits (the error names the first bad frame and joint), the
+    rows clipped as :func:`validate_command` clips one."""
+    q = np.asarray(commands, dtype=float)
+    if q.ndim != 2 or q.shape[1] != len(JOINT_NAMES):
+        raise JointCommandError(f'{what}: {q.shape} targets, want (n, {len(JOINT_NAMES)})')
+    lo, hi = robot.joint_lower, robot.joint_upper
+    bad = ~np.isfinite(q) | (q < lo - LIMIT_TOLERANCE) | (q > hi + LIMIT_TOLERANCE)
+    if bad.any():
+        k, j = (int(i) for i in np.argwhere(bad)[0])
+        n, v = JOINT_NAMES[j], q[k, j]
+        if not math.isfinite(v):
+            raise JointCommandError(f'{what}: frame {k}: joint {n!r} is not finite ({v})')
+        raise JointCommandError(f'{what}: frame {k}: joint {n!r} target {v:.4f} rad is outside '
+                                f'its limits [{lo[j]:.4f}, {hi[j]:.4f}]')
+    return np.clip(q, lo, hi)
