@@ -221,7 +221,7 @@ class TemplateCache:
 # attribute paths (``view.header.stamp.sec``, ``view.position``), so that the conversions
 # written for messages read it unchanged.
 
-_STR, _SEQ_OP, _PRIM, _SEQ_STR = 0, 1, 2, 3
+_STR, _SEQ_OP, _PRIM, _SEQ_STR, _SEQ_MSG = 0, 1, 2, 3, 4
 
 
 def _ops(msg_type: type, prefix: str = '') -> list[tuple]:
@@ -245,11 +245,15 @@ def _ops(msg_type: type, prefix: str = '') -> list[tuple]:
             if '/' in inner and typ.startswith('sequence<'):
                 # a sequence of messages of one primitive size (builtin_interfaces/Time[]):
                 # read as one flat tuple of their values, element after element
-                sub = _ops(_nested_type(inner))
+                element = _nested_type(inner)
+                sub = _ops(element)
                 sizes = {op[3] for op in sub}
-                if not sub or any(op[0] != _PRIM for op in sub) or len(sizes) != 1:
-                    raise CdrError(f'{path}: {typ} is not supported')
-                out.append((_SEQ_OP, path, ''.join(op[2] for op in sub), sizes.pop(), ()))
+                if sub and all(op[0] == _PRIM for op in sub) and len(sizes) == 1:
+                    out.append((_SEQ_OP, path, ''.join(op[2] for op in sub), sizes.pop(), ()))
+                else:
+                    # any other message (trajectory_msgs/JointTrajectoryPoint): element by
+                    # element, each read whole into a view of its own
+                    out.append((_SEQ_MSG, path, '', 4, element))
                 continue
             if inner not in _PRIMITIVES:
                 raise CdrError(f'{path}: {typ} is not supported')
@@ -304,7 +308,8 @@ class CdrReader:
     ``msg_type``'s CDR bytes; :meth:`read` returns a view with the message's attribute paths.
     Sequences and arrays come back as tuples, strings as str; a sequence of messages of one
     primitive size (``builtin_interfaces/Time[]``) as one flat tuple of its elements' values
-    (sec, nanosec, sec, nanosec, ...). Bytes that end before the
+    (sec, nanosec, sec, nanosec, ...); a sequence of any other message as a tuple of views of
+    its elements, each read whole. Bytes that end before the
     fields, or are not little-endian CDR, raise :class:`CdrError`; reading stops after the
     last field asked for."""
 
@@ -314,7 +319,8 @@ class CdrReader:
 
         def wanted(path: str) -> bool:
             return any(path == f or path.startswith(f + '.') for f in fields)
-        paths = [op[1] for op in ops] + [leaf[0] for op in ops for leaf in op[4]]
+        paths = [op[1] for op in ops] + [leaf[0] for op in ops if op[0] != _SEQ_MSG
+                                          for leaf in op[4]]
         missing = [f for f in fields
                    if not any(p == f or p.startswith(f + '.') for p in paths)]
         if missing:
@@ -322,6 +328,12 @@ class CdrReader:
         self._ops: list[tuple] = []
         markers: set[str] = set()
         for kind, path, code, size, leaves in ops:
+            if kind == _SEQ_MSG:
+                element = CdrReader._whole(leaves)
+                self._ops.append((kind, path, code, size, element, wanted(path), ()))
+                if wanted(path):
+                    markers.update(_markers(path))
+                continue
             keep_leaves = tuple(leaf for leaf in leaves if wanted(leaf[0]))
             keep = bool(keep_leaves) if kind == _PRIM else wanted(path)
             for p in ([leaf[0] for leaf in keep_leaves] if kind == _PRIM else [path] * keep):
@@ -332,6 +344,11 @@ class CdrReader:
         self._ops = self._ops[:last + 1]
         self._markers = dict.fromkeys(markers)
         self._strings: dict[str, tuple[bytes, tuple[str, ...], int]] = {}
+
+    @staticmethod
+    def _whole(msg_type: type) -> 'CdrReader':
+        """A reader of every field of ``msg_type`` (the elements of a sequence of it)."""
+        return CdrReader(msg_type, list(msg_type.get_fields_and_field_types()))
 
     def read(self, data: bytes) -> _View:
         try:
@@ -345,8 +362,12 @@ class CdrReader:
             raise CdrError(f'{self.msg_type.__name__}: not little-endian CDR '
                            f'({bytes(data[:4]).hex()})')
         out = dict(self._markers)
+        self._parse(data, 0, out)               # offsets in the body, after the 4-byte header
+        return out
+
+    def _parse(self, data: bytes, o: int, out: dict[str, Any]) -> int:
+        """This reader's fields from body offset ``o`` into ``out``; the offset after them."""
         end = len(data) - 4
-        o = 0                                     # offset in the body, after the 4-byte header
         unpack = struct.unpack_from
         for kind, path, code, size, st, keep, leaves in self._ops:
             o += -o % (size if kind == _PRIM else 4)
@@ -388,6 +409,19 @@ class CdrReader:
                 self._strings[path] = (bytes(data[start + 4:o + 4]), items, n)
                 if keep:
                     out[path] = items
+            elif kind == _SEQ_MSG:
+                (n,) = unpack('<I', data, o + 4)
+                o += 4
+                if n > end:
+                    raise CdrError(f'{self.msg_type.__name__}.{path}: {n} elements do not '
+                                   f'fit in {len(data)} bytes')
+                views = []
+                for _ in range(n):
+                    values = dict(st._markers)
+                    o = st._parse(data, o, values)
+                    views.append(_View(values))
+                if keep:
+                    out[path] = tuple(views)
             else:
                 (n,) = unpack('<I', data, o + 4)
                 o += 4
@@ -402,4 +436,4 @@ class CdrReader:
                     o += nbytes
                 elif keep:
                     out[path] = ()
-        return out
+        return o

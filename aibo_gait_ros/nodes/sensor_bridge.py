@@ -158,8 +158,8 @@ class SensorBridge(Node):
                           if self.mode == 'accelerated' else None)
         subscribe_fields(self, JointState, 'joint_commands', self._on_command, reliable_qos(10),
                          JOINT_STATE_FIELDS)
-        self.create_subscription(JointTrajectory, 'joint_command_batch', self._on_command_batch,
-                                 reliable_qos(10))
+        subscribe_fields(self, JointTrajectory, 'joint_command_batch', self._on_command_batch,
+                         reliable_qos(10), ('header.stamp', 'joint_names', 'points'))
         self.edge_pub = self.create_publisher(BackSwitchEdge, 'back_switch/edge', reliable_qos(10))
         self.pause_client = self.create_client(SetBool, 'fitness_assessor/pause')
         self.pause_queue: deque[bool] = deque()
