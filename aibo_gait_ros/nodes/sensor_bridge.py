@@ -19,8 +19,9 @@ from aibo_gait_ros.conversions import (FRAME_NS, JOINT_STATE_FIELDS, BatchMessag
                                        FrameMessages, InputMessageError, float_to_stamp,
                                        joint_trajectory_to_commands, time_to_ns)
 from aibo_gait_ros.core.bridge.backends import BACKENDS, backend_spec
-from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, EdgeDetector,
-                                              LatencyStats, LockStep, RealtimeCommands)
+from aibo_gait_ros.core.bridge.pacing import (CLOCK_MODES, START_TIME, CommandQueue,
+                                              EdgeDetector, LatencyStats, LockStep,
+                                              RealtimeCommands, stamp_ns)
 from aibo_gait_ros.core.robot.backend import SensorFrame
 from aibo_gait_ros.core.robot.config import FRAME_DT, JOINT_NAMES, LEGS, ROBOT_NAMES, load_robot
 from aibo_gait_ros.core.robot.joints import (JointCommandError, validate_command,
@@ -132,7 +133,7 @@ class SensorBridge(Node):
         self.reset_on_first = bool(v['reset_on_first_command'])
         self.batch_frames = int(v['batch_frames'])
         self.publish_frames = bool(v['publish_frames'])
-        self.queue: deque[np.ndarray] = deque()   # commands of the frames to come, in order
+        self.queue = CommandQueue(FRAME_NS)       # commands of the frames to come, by stamp
         self.pending: list[tuple[SensorFrame, Time]] = []   # stepped, not yet in a batch
         self.backend = spec.create(self.robot, options, seed)
         self.frame = self.backend.reset()
@@ -268,19 +269,19 @@ class SensorBridge(Node):
         command = self.held if self.held is not None else self.frame.joint_positions
         self._record(self._step(command))
         if self.mode == 'accelerated':
-            self._wait_for_answer()
+            self._run()                       # a command queued for the next frame goes on
 
     def _run(self) -> None:
         """Accelerated mode: step the commands the engine gave, frame by frame, until they run
         out (then wait for its next answer) or a back-switch edge holds sim time for the pause."""
-        while self.queue:
+        while self.queue.due(stamp_ns(self.last_sim_t)):
             if self._held_for_pause():
                 return                        # the rest waits for fitness_assessor/pause
-            self.held = self.queue.popleft()
+            self.held = self.queue.pop()
             edge = self._record(self._step(self.held))
             if len(self.pending) >= self.batch_frames:
                 self._flush()
-            if edge and self.queue and self._held_for_pause():
+            if edge and len(self.queue) and self._held_for_pause():
                 return
         self._wait_for_answer()
 
@@ -307,10 +308,10 @@ class SensorBridge(Node):
             self.latency.answered(first_ns, self.steady.now().nanoseconds * 1e-9)
             self.realtime.put(first_ns, commands)
             return
-        if not self.lock.answers(first_ns):
-            return                            # stale: that frame is already stepped
+        self.queue.put(first_ns, commands)
+        if self.lock.waiting_ns is None or not self.queue.due(self.lock.waiting_ns):
+            return        # stale, or for frames ahead: they wait in the queue until their frame
         self.lock.advanced()
-        self.queue = deque(commands)
         if self._held_for_pause():
             self.deferred = True
         else:
@@ -345,8 +346,8 @@ class SensorBridge(Node):
         elif self.mode == 'accelerated' and self.lock.answers(first_ns):
             # a refused answer still answers its frame: one frame with the held command
             self.lock.advanced()
-            self.queue = deque([self.held if self.held is not None
-                                else self.frame.joint_positions])
+            self.queue.put(first_ns, [self.held if self.held is not None
+                                      else self.frame.joint_positions])
             if self._held_for_pause():
                 self.deferred = True
             else:
@@ -391,7 +392,7 @@ class SensorBridge(Node):
         if self._held_for_pause():
             self.lock.since = self.steady.now().nanoseconds * 1e-9   # no timeout while held
             return
-        if self.deferred or (self.queue and self.lock.waiting_ns is None):
+        if self.deferred or (len(self.queue) and self.lock.waiting_ns is None):
             self.deferred = False
             self._run()
         elif self.lock.timed_out(self.steady.now().nanoseconds * 1e-9):

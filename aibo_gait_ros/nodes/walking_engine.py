@@ -76,6 +76,11 @@ PARAMETERS = (
           'frames answered per sensor_batch (the OPEN-R buffer of four 8 ms frames): the '
           "commands for the batch's last frame and the frames after it, fewer where a hold "
           'or start_time stops them; 1: every frame on its own', 1, 16),
+    Param('lookahead', 1,
+          'accelerated mode: batches answered ahead: the answer to a sensor batch ending at '
+          'frame t covers the frames up to t + (1 + lookahead) × batch_frames − 1, so that the '
+          'bridge steps one batch while the engine computes the next (each frame gets the same '
+          'targets; only when they are computed changes); 0: just the batch from t', 0, 4),
     Param('publish_frames', None,
           'also publish step_phase for every frame (for other stacks); default: in realtime '
           'mode only (the learn graph reads step_phase_batch)',
@@ -138,6 +143,9 @@ class WalkingEngineNode(Node):
         self.batch_frames = int(v['batch_frames'])
         self.publish_frames = bool(v['publish_frames'])
         self.answered_ns = -1                # the newest frame answered (accelerated mode)
+        # frames answered per sensor batch, counted from the batch's last frame
+        self.horizon = self.batch_frames * (1 + int(v['lookahead']) if accelerated else 1)
+        self.horizon_ns = -1                 # the last frame the newest sensor batch asks for
         self.handoff: Handoff[int] = Handoff(
             gait.gait_id, hold=bool(v['hold_for_next_gait']) and accelerated,
             handoff_ns=int(round(float(v['handoff_delay']) * 1e9)),
@@ -259,7 +267,8 @@ class WalkingEngineNode(Node):
 
     def _on_batch(self, msg: SensorBatch) -> None:
         """Lock-step (docs/design.md): a sensor batch ending at frame t is answered with the
-        commands of t and the batch_frames − 1 frames after it."""
+        commands of t (or of the first frame after those already answered) up to frame
+        t + (1 + lookahead) × batch_frames − 1."""
         if self.wait_gait or self.wait_cmd or (self.gate is not None and not self.gate.is_open):
             return
         try:
@@ -268,23 +277,24 @@ class WalkingEngineNode(Node):
         except InputMessageError as exc:
             self.get_logger().warning(f'ignored a sensor batch: {exc}', throttle_duration_sec=1.0)
             return
+        self.horizon_ns = stamps[-1] + (self.horizon - 1) * FRAME_NS
         self._answer(stamps[-1])
 
     def _answer(self, first_ns: int) -> None:
-        """Commands for frame ``first_ns`` and the frames after it, up to batch_frames, a hold
-        or start_time; nothing for a frame already answered (the bridge holds its command)."""
-        if first_ns <= self.answered_ns:
-            return
+        """Commands for frame ``first_ns`` (or the first frame after those already answered)
+        and the frames after it, up to the newest batch's horizon (at least batch_frames), a
+        hold or start_time; nothing if none is left (the bridge holds its command)."""
         if first_ns < self.start_ns:
-            self._answer_before_start(first_ns)
+            if first_ns > self.answered_ns:
+                self._answer_before_start(first_ns)
             return
+        last_ns = max(self.horizon_ns, first_ns + (self.batch_frames - 1) * FRAME_NS)
+        if first_ns <= self.answered_ns:              # answered ahead: go on from there
+            first_ns, last_ns = self.answered_ns + FRAME_NS, self.horizon_ns
         stamps, targets, outs = [], [], []
-        for k in range(self.batch_frames):
-            ns = first_ns + k * FRAME_NS
-            if ns < self.start_ns:
-                break
+        for ns in range(first_ns, last_ns + 1, FRAME_NS):
             if not self.handoff.may_step(ns):
-                if k == 0:
+                if ns == first_ns:
                     self.handoff.hold_frame(ns, ns, self.steady.now().nanoseconds * 1e-9)
                 break
             out = self._step(ns)

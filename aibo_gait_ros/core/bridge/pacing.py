@@ -3,13 +3,16 @@
 Accelerated mode (docs/design.md, "Lock-step"): each published frame carries its sim time; the
 bridge advances one frame as soon as the joint command carrying that frame's stamp arrives,
 or, after ``timeout`` seconds on the steady (wall) clock, with the last valid command held —
-sim time is frozen while it waits, so a sim-time timeout would never fire. Real-time mode:
+sim time is frozen while it waits, so a sim-time timeout would never fire. Commands that
+arrive for frames further ahead (the engine answers ahead, ``lookahead``) wait in a
+:class:`CommandQueue` until the robot gets there. Real-time mode:
 frames at 125 Hz of the steady clock, as a real robot sends them, each stepped with the command
 that answers its predecessor if it came in time (:class:`RealtimeCommands`), the latency from
 a sensor batch to its answer measured on the way (:class:`LatencyStats`).
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +70,45 @@ class EdgeDetector:
             self.state = value
             return value
         return None
+
+
+class CommandQueue:
+    """Accelerated mode: the commands received for the frames to come, by stamp.
+
+    A command batch starting at ``first_ns`` gives frame ``first_ns + k · frame`` its k-th
+    command and replaces what was queued from ``first_ns`` on. The command for the frame just
+    stepped (stamp ``f``, the one the bridge waits for) is the queue's first one if it is
+    stamped within half a frame of ``f`` (the engine counts frames in integer nanoseconds, the
+    bridge's stamps are sums of floats); commands for earlier frames are stale and dropped.
+    """
+
+    def __init__(self, frame_ns: int) -> None:
+        self.frame_ns = frame_ns
+        self._queue: deque[tuple[int, object]] = deque()   # (stamp ns, command), increasing
+
+    def __len__(self) -> int:
+        return len(self._queue)
+
+    def put(self, first_ns: int, commands: list) -> None:
+        """Commands for frames ``first_ns + k · frame`` (a newer batch replaces overlaps)."""
+        q = self._queue
+        while q and q[-1][0] > first_ns - self.frame_ns // 2:
+            q.pop()
+        q.extend((first_ns + k * self.frame_ns, c) for k, c in enumerate(commands))
+
+    def due(self, frame_ns: int) -> bool:
+        """Whether the first command answers frame ``frame_ns`` (stale ones are dropped)."""
+        q, half = self._queue, self.frame_ns // 2
+        while q and q[0][0] < frame_ns - half:
+            q.popleft()
+        return bool(q) and q[0][0] <= frame_ns + half
+
+    def pop(self):
+        """The first command (call after :meth:`due`)."""
+        return self._queue.popleft()[1]
+
+    def clear(self) -> None:
+        self._queue.clear()
 
 
 class RealtimeCommands:

@@ -1,11 +1,12 @@
-"""Real-time pacing: which command steps which frame, what counts as missed, the latency."""
+"""Pacing: which command steps which frame (accelerated: queued by stamp; real time: what
+counts as missed), the latency."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from aibo_gait_ros.core.bridge.pacing import LatencyStats, RealtimeCommands
+from aibo_gait_ros.core.bridge.pacing import CommandQueue, LatencyStats, RealtimeCommands
 
 F = 8_000_000                       # one 8 ms frame, ns
 
@@ -66,3 +67,37 @@ def test_latency_is_matched_by_the_batch_stamp():
         lat.sent(k * F, 0.0)
     assert lat.answered(200 * F, 1.0) is None              # only the last 64 are remembered
     assert lat.answered(299 * F, 1.0) == pytest.approx(1.0)
+
+
+def test_commands_answered_ahead_wait_for_their_frame():
+    """Accelerated mode with the engine answering ahead: a batch for frames t..t+3 and the
+    next one for t+4..t+7 queue up; frame t+k takes command k (its stamp a sum of floats, 1 ns
+    off the engine's integer count, still matches); a batch for frames ahead does not answer
+    the frame waited for; earlier frames' commands are stale and dropped."""
+    q = CommandQueue(F)
+    t = 1_250 * F
+    q.put(t, ['a', 'b', 'c', 'd'])
+    q.put(t + 4 * F, ['e', 'f', 'g', 'h'])
+    got = []
+    for k in range(8):
+        assert q.due(t + k * F + (1 if k % 2 else -1))
+        got.append(q.pop())
+    assert got == list('abcdefgh') and not q.due(t + 8 * F) and len(q) == 0
+    q.put(t + 12 * F, ['m'])
+    assert not q.due(t + 8 * F) and len(q) == 1       # ahead: kept for frame t + 12
+    assert q.due(t + 12 * F) and q.pop() == 'm'
+    q.put(t + 20 * F, ['x', 'y', 'z'])
+    assert q.due(t + 21 * F) and q.pop() == 'y'      # x was for a frame already stepped
+
+
+def test_a_newer_batch_replaces_the_frames_it_overlaps():
+    """A batch starting at frame t+2 replaces what was queued for t+2 on, and keeps t, t+1."""
+    q = CommandQueue(F)
+    t = 300 * F
+    q.put(t, ['a', 'b', 'c', 'd'])
+    q.put(t + 2 * F, ['C', 'D', 'E'])
+    out = []
+    for k in range(5):
+        assert q.due(t + k * F)
+        out.append(q.pop())
+    assert out == ['a', 'b', 'C', 'D', 'E']
