@@ -5,11 +5,21 @@ limits), holds them on the position servos for one 8 ms frame of ``substeps`` ph
 (each ≤ 2 ms), and returns a :class:`SensorFrame`. Readings are sampled at the end of the
 frame like the robot's own sensor frame; the accelerometer is the specific force through a
 first-order low-pass updated every physics step (time constant ``accel_time_constant`` of the
-robot yaml: the sensor's bandwidth), sampled at the end of the frame. Deterministic: one thread, identical inputs,
-and all noise drawn from one ``numpy.random.Generator`` seeded by ``seed``.
+robot yaml: the sensor's bandwidth), sampled at the end of the frame. Deterministic: one
+thread, identical inputs, and all noise drawn from one ``numpy.random.Generator`` seeded by
+``seed``.
+
+Per frame the Python around MuJoCo is about as costly as the physics itself, so it works on
+Python floats wherever it handles a handful of values (the accelerometer filter, the contact
+scan, the paw switches, the ground truth): each numpy element operation it stands for is the
+same IEEE double operation in the same order, so every output is bit for bit what elementwise
+numpy gives. Matrix products stay numpy's (their summation order is the BLAS kernel's).
+MuJoCo's data arrays are views of buffers that live as long as ``data``; they are looked up
+once.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from dataclasses import field as dc_field
@@ -26,6 +36,32 @@ from aibo_gait_ros.core.sim.model import build_model
 from aibo_gait_ros.core.sim.sensors import Accelerometer, Encoders, NoiseOptions, PawSwitches
 
 GRAVITY = 9.81
+_mj_step = mujoco.mj_step
+_OBJ_BODY = mujoco.mjtObj.mjOBJ_BODY
+
+
+_new = object.__new__
+
+
+def _check_fields(cls: type, names: str) -> None:
+    """``cls`` is a plain frozen dataclass with exactly the fields ``names`` (in order).
+
+    The frames are built by filling a new instance's ``__dict__`` (see ``_make_frame``): a
+    frozen dataclass's ``__init__`` sets each field through ``object.__setattr__``, a few µs
+    of every frame for the 16 fields of a GroundTruth. The instance is the same (attributes,
+    equality, repr, pickling) as long as the class has no ``__post_init__``, no slots and no
+    other fields; this check makes a change of the class fail at import."""
+    fields = tuple(f.name for f in dataclasses.fields(cls))
+    if fields != tuple(names.split()) or hasattr(cls, '__post_init__') or \
+            hasattr(cls, '__slots__'):
+        raise TypeError(f'{cls.__name__} changed (fields {fields}): update AiboSim._make_frame')
+
+
+_check_fields(GroundTruth, 'pose twist position orientation body_height pitch roll paw_contact '
+              'paw_force paw_slip leg_contact leg_slip contact_fraction leg_contact_fraction '
+              'fallen joint_torques')
+_check_fields(SensorFrame, 'stamp joint_positions paw_contacts acceleration back_switch alive '
+              'truth')
 
 
 @dataclass(frozen=True)
@@ -79,9 +115,9 @@ def _quat_yaw(yaw: float) -> np.ndarray:
     return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
 
 
-def _euler(q: np.ndarray) -> tuple[float, float, float]:
+def _euler(q: np.ndarray | list[float]) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of quaternion w, x, y, z (ZYX, REP-103)."""
-    w, x, y, z = q.tolist()
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -128,13 +164,34 @@ class AiboSim:
         self._collide = np.nonzero(m.geom_contype > 0)[0]
         self._f6 = np.zeros(6)
         self._vel6 = np.zeros(6)
+        # the contact scan's table: per geom None, or (leg index, is the paw ball)
+        self._geom_role = [None if leg < 0 else (int(leg), bool(paw))
+                           for leg, paw in zip(self._geom_leg, self._geom_paw)]
+        self._lower_body_list = [int(v) for v in self._lower_body]
+        d = self.data
+        self._qpos = d.qpos
+        self._qvel = d.qvel
+        self._ctrl = d.ctrl
+        self._xpos = d.xpos
+        self._accel_view = d.sensordata[self._accel_adr:self._accel_adr + 3]
+        self._trunk_z_row = d.xmat[self._trunk, 6:9]   # third row of the trunk rotation
+        self._actuator_force = d.actuator_force
+        q = self._qadr
+        if not np.all(np.diff(q) == 1):
+            raise BackendError('the model\'s joint angles must be consecutive in qpos')
+        self._joint_qpos = d.qpos[q[0]:q[-1] + 1]   # the 12 joints, JOINT_NAMES order
+        self._fallen_up_z = o.fallen_up_z
+        self._back_switch = robot.sensors.back_switch
         self._gain0 = m.actuator_gainprm.copy()
         self._bias0 = m.actuator_biasprm.copy()
         self._total_mass = float(m.body_subtreemass[self._trunk])
+        self._weight = self._total_mass * GRAVITY   # the hand's gravity compensation
+        self._hold_yaw = math.nan
+        self._hold_q = np.zeros(4)
         # accelerometer output low-pass (first order, exact per physics step; robot yaml)
         tau = robot.sensors.accel_time_constant
         self._accel_alpha = 1.0 - math.exp(-m.opt.timestep / tau) if tau > 0.0 else 1.0
-        self._accel_state = np.zeros(3)
+        self._accel = (0.0, 0.0, 0.0)   # the filter's state, Python floats
         n = o.noise
         s = robot.servo
         sens = robot.sensors
@@ -160,6 +217,7 @@ class AiboSim:
         self._cmd = np.zeros(12)
         self._stand = standing_pose(robot)
         self.power_offs = 0
+        self._placements = 0
         self.reset()
 
     # ------------------------------------------------------------------ placement
@@ -199,6 +257,7 @@ class AiboSim:
         mujoco.mj_kinematics(m, d)
         d.qpos[2] = self.options.drop_height - self._lowest_point()
         mujoco.mj_forward(m, d)
+        self._placements += 1
 
     def _settle(self, seconds: float) -> None:
         n = int(round(seconds / self.model.opt.timestep))
@@ -233,11 +292,10 @@ class AiboSim:
         self._fall_done = False
         self.field.reset()
         self.reset_statistics()
-        self._accel_state = np.array(self.data.sensordata[self._accel_adr:self._accel_adr + 3])
+        self._accel = tuple(self._accel_view.tolist())
         contact = self._contacts()
-        self.paw_switches.reset(contact[0])
-        frame = self._make_frame(contact, self.data.sensordata[
-            self._accel_adr:self._accel_adr + 3].copy(), switches=self.paw_switches.state.copy())
+        switches = self.paw_switches.reset(contact[0]).tolist()
+        frame = self._make_frame(contact, self._accel, switches=switches, state=self._state())
         self._last = frame
         return frame
 
@@ -248,21 +306,21 @@ class AiboSim:
     def reset_statistics(self) -> None:
         """Restart the contact-fraction and slip accumulators."""
         self._n_stat = 0
-        self._paw_count = np.zeros(4)
-        self._leg_count = np.zeros(4)
-        self._slip_sum = np.zeros(4)
+        self._paw_count = [0.0] * 4   # float counts (the fractions divide them)
+        self._leg_count = [0.0] * 4
+        self._slip_sum = [0.0] * 4
 
     def contact_fraction(self) -> np.ndarray:
         """(4,) fraction of frames since reset_statistics with the paw ball on the floor."""
-        return self._paw_count / max(self._n_stat, 1)
+        return np.array(self._paw_count) / max(self._n_stat, 1)
 
     def leg_contact_fraction(self) -> np.ndarray:
         """(4,) fraction of frames with any part of the lower leg on the floor."""
-        return self._leg_count / max(self._n_stat, 1)
+        return np.array(self._leg_count) / max(self._n_stat, 1)
 
     def mean_slip(self) -> np.ndarray:
         """(4,) mean paw slip speed (m/s) over the frames the paw was in contact."""
-        return self._slip_sum / np.maximum(self._paw_count, 1)
+        return np.array(self._slip_sum) / np.maximum(np.array(self._paw_count), 1)
 
     # ------------------------------------------------------------------ faults
     def power_off(self, seconds: float | None = None) -> None:
@@ -294,42 +352,54 @@ class AiboSim:
         o = self.options
         self._cmd = np.minimum(np.maximum(cmd, self._lower), self._upper)
         if self._alive or self._restart_until > 0:
-            d.ctrl[:] = self._cmd if self._alive else self._stand
+            self._ctrl[:] = self._cmd if self._alive else self._stand
         f = o.faults
         if f.fall_at is not None and not self._fall_done and d.time >= f.fall_at - 1e-9:
             self._fall_done = True
             self.push(f.fall_torque, f.fall_duration)
-        adr = self._accel_adr
-        acc = self._accel_state
+        # the accelerometer low-pass, per physics step: a += alpha * (s - a) per axis
+        sd = self._accel_view
         al = self._accel_alpha
+        a0, a1, a2 = self._accel
         hold = self.field.holding
-        push = d.time < self._push_until
-        if hold or push:
+        if hold or d.time < self._push_until:
+            xfrc = d.xfrc_applied
             for _ in range(o.substeps):
-                d.xfrc_applied[self._trunk] = 0.0
+                xfrc[self._trunk] = 0.0
                 if hold:
                     self._apply_hand()
                 if d.time < self._push_until:
                     r = d.xmat[self._trunk].reshape(3, 3)
-                    d.xfrc_applied[self._trunk, 3:6] += r[:, 0] * self._push_torque
-                mujoco.mj_step(m, d)
-                acc += al * (d.sensordata[adr:adr + 3] - acc)
-            d.xfrc_applied[self._trunk] = 0.0
+                    xfrc[self._trunk, 3:6] += r[:, 0] * self._push_torque
+                _mj_step(m, d)
+                s0, s1, s2 = sd.tolist()
+                a0 += al * (s0 - a0)
+                a1 += al * (s1 - a1)
+                a2 += al * (s2 - a2)
+            xfrc[self._trunk] = 0.0
         else:
             for _ in range(o.substeps):
-                mujoco.mj_step(m, d)
-                acc += al * (d.sensordata[adr:adr + 3] - acc)
-        accel = acc.copy()
+                _mj_step(m, d)
+                s0, s1, s2 = sd.tolist()
+                a0 += al * (s0 - a0)
+                a1 += al * (s1 - a1)
+                a2 += al * (s2 - a2)
+        accel = self._accel = (a0, a1, a2)
         self._frame += 1
-        d.time = self._frame * FRAME_DT   # no float drift in the stamps
+        t = d.time = self._frame * FRAME_DT   # no float drift in the stamps
         contact = self._contacts()
-        switches = self.paw_switches.update(contact[0], self.rng)
+        switches = self.paw_switches.update_values(contact[0], self.rng)
         # field protocol and faults act on ground truth at the end of the frame
+        state = self._state()
         if o.field.enabled:
-            yaw = _euler(d.qpos[3:7])[2]
-            self.field.update(d.time, FRAME_DT, d.qpos[0:3].copy(), yaw, d.qvel[0:3])
-        self._update_power(m, d)
-        frame = self._make_frame(contact, accel, switches=switches)
+            qp, qv, rpy = state
+            self.field.update(t, FRAME_DT, qp[0:3], rpy[2], qv[0:3])
+        if not self._alive or f.overload:
+            placed = self._placements
+            self._update_power(m, d)
+            if self._placements != placed:
+                state = self._state()
+        frame = self._make_frame(contact, accel, switches=switches, state=state)
         if not self._alive:
             last = self._last if self._last is not None else frame
             frame = SensorFrame(stamp=frame.stamp, joint_positions=last.joint_positions,
@@ -367,113 +437,155 @@ class AiboSim:
             self._cmd = self._stand.copy()
 
     def _apply_hand(self) -> None:
-        """The field protocol's hand: PD to the scripted pose plus gravity compensation."""
+        """The field protocol's hand: PD to the scripted pose plus gravity compensation.
+
+        Added to the trunk's ``xfrc_applied`` (zeroed before each physics step while the hand
+        holds). The element arithmetic is on Python floats; the two rotations stay numpy's
+        matrix products."""
         o = self.options
         d = self.data
-        p, yaw = self.field.target(d.time)
+        fp = self.field
+        px, py, pz, yaw = fp.target_values(d.time)
         target_q = np.zeros(4)
-        mujoco.mju_mulQuat(target_q, _quat_yaw(yaw - self.field._start_yaw),
-                           self._hold_quat())
-        force = o.hand_stiffness * (p - d.qpos[0:3]) - o.hand_damping * d.qvel[0:3]
-        force[2] += self._total_mass * GRAVITY
+        if self._hold_yaw != fp._start_yaw:   # the hand's start orientation, per pick-up
+            self._hold_yaw = fp._start_yaw
+            self._hold_q = self._hold_quat()
+        mujoco.mju_mulQuat(target_q, _quat_yaw(yaw - fp._start_yaw), self._hold_q)
+        qpos, qvel = self._qpos, self._qvel
+        x, y, z = qpos[0:3].tolist()
+        vx, vy, vz = qvel[0:3].tolist()
+        k, c = o.hand_stiffness, o.hand_damping
+        fx = k * (px - x) - c * vx
+        fy = k * (py - y) - c * vy
+        fz = k * (pz - z) - c * vz
+        fz += self._weight
         err = np.zeros(3)
-        mujoco.mju_subQuat(err, target_q, d.qpos[3:7])   # in the trunk's local frame
+        mujoco.mju_subQuat(err, target_q, qpos[3:7])   # in the trunk's local frame
         r = d.xmat[self._trunk].reshape(3, 3)
-        omega_world = r @ d.qvel[3:6]
-        torque = o.hand_rot_stiffness * (r @ err) - o.hand_rot_damping * omega_world
+        wx, wy, wz = (r @ qvel[3:6]).tolist()   # angular velocity, world frame
+        ex, ey, ez = (r @ err).tolist()
+        k, c = o.hand_rot_stiffness, o.hand_rot_damping
+        tx = k * ex - c * wx
+        ty = k * ey - c * wy
+        tz = k * ez - c * wz
         # the hand holds the trunk at its origin; xfrc acts at the centre of mass
-        rx, ry, rz = (d.qpos[0:3] - d.xipos[self._trunk]).tolist()
-        fx, fy, fz = force.tolist()
-        torque += (ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
-        d.xfrc_applied[self._trunk, 0:3] += force
-        d.xfrc_applied[self._trunk, 3:6] += torque
+        cx, cy, cz = d.xipos[self._trunk].tolist()
+        rx, ry, rz = x - cx, y - cy, z - cz
+        tx += ry * fz - rz * fy
+        ty += rz * fx - rx * fz
+        tz += rx * fy - ry * fx
+        d.xfrc_applied[self._trunk] += (fx, fy, fz, tx, ty, tz)
 
     def _hold_quat(self) -> np.ndarray:
         """Orientation when the hand took the robot: level, with the start yaw."""
         return _quat_yaw(self.field._start_yaw)
 
     # ------------------------------------------------------------------ readings
-    def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per leg: paw normal force, paw contact, paw slip, leg contact, leg slip."""
-        m, d = self.model, self.data
-        paw_f = np.zeros(4)
-        paw_c = np.zeros(4, dtype=bool)
-        leg_c = np.zeros(4, dtype=bool)
-        paw_slip = np.zeros(4)
-        paw_n = np.zeros(4)
-        leg_slip = np.zeros(4)
-        leg_n = np.zeros(4)
-        ncon = d.ncon
-        if ncon:
-            con = d.contact
-            geoms = con.geom[:ncon]
-            dist = con.dist[:ncon]
-            pos = con.pos[:ncon]
-            floor = self._floor
-            f6 = self._f6
-            vel = self._vel6
-            for i in range(ncon):
-                g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
-                g = g2 if g1 == floor else (g1 if g2 == floor else -1)
-                if g < 0 or dist[i] > 0.0:   # not the floor, or inside the margin only
-                    continue
-                leg = int(self._geom_leg[g])
-                if leg < 0:
-                    continue
-                b = int(self._lower_body[leg])
-                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
-                # horizontal velocity of the touching point: v + w x (p - body origin)
-                o = d.xpos[b]
-                rx, ry, rz = pos[i, 0] - o[0], pos[i, 1] - o[1], pos[i, 2] - o[2]
-                wx, wy, wz = vel[0], vel[1], vel[2]
-                slip = math.hypot(vel[3] + wy * rz - wz * ry, vel[4] + wz * rx - wx * rz)
-                leg_c[leg] = True
-                leg_slip[leg] += slip
-                leg_n[leg] += 1
-                if self._geom_paw[g]:
-                    mujoco.mj_contactForce(m, d, i, f6)
-                    paw_f[leg] += abs(f6[0])
-                    paw_c[leg] = True
-                    paw_slip[leg] += slip
-                    paw_n[leg] += 1
-        if paw_n.any():
-            paw_slip /= np.maximum(paw_n, 1)
-        if leg_n.any():
-            leg_slip /= np.maximum(leg_n, 1)
+    def _contacts(self) -> tuple[list[float], list[bool], list[float], list[bool], list[float]]:
+        """Per leg (lists of 4): paw normal force, paw contact, paw slip, leg contact, leg slip.
+
+        One pass over MuJoCo's contacts on Python floats. A lower leg's velocity is asked of
+        MuJoCo once per frame, at its first contact, and reused for its other contacts (it is
+        a function of the state)."""
+        paw_f = [0.0] * 4
+        paw_c = [False] * 4
+        paw_slip = [0.0] * 4
+        leg_c = [False] * 4
+        leg_slip = [0.0] * 4
+        d = self.data
+        if not d.ncon:
+            return paw_f, paw_c, paw_slip, leg_c, leg_slip
+        m = self.model
+        con = d.contact
+        floor = self._floor
+        role = self._geom_role
+        f6 = self._f6
+        vel = self._vel6
+        hypot = math.hypot
+        paw_n = [0] * 4
+        leg_n = [0] * 4
+        legs: list[list[float] | None] = [None] * 4   # per leg: velocity and origin
+        seen = []
+        xpos: list[list[float]] | None = None
+        for i, ((g1, g2), dist, (px, py, pz)) in enumerate(
+                zip(con.geom.tolist(), con.dist.tolist(), con.pos.tolist())):
+            if dist > 0.0:   # inside the margin only
+                continue
+            r = role[g2] if g1 == floor else (role[g1] if g2 == floor else None)
+            if r is None:    # not a lower leg on the floor
+                continue
+            leg, paw = r
+            lv = legs[leg]
+            if lv is None:
+                b = self._lower_body_list[leg]
+                mujoco.mj_objectVelocity(m, d, _OBJ_BODY, b, vel, 0)
+                if xpos is None:
+                    xpos = self._xpos.tolist()
+                lv = legs[leg] = vel.tolist() + xpos[b]
+                seen.append(leg)
+            wx, wy, wz, vx, vy, _, ox, oy, oz = lv
+            # horizontal velocity of the touching point: v + w x (p - body origin)
+            rx, ry, rz = px - ox, py - oy, pz - oz
+            slip = hypot(vx + wy * rz - wz * ry, vy + wz * rx - wx * rz)
+            leg_c[leg] = True
+            leg_slip[leg] += slip
+            leg_n[leg] += 1
+            if paw:
+                mujoco.mj_contactForce(m, d, i, f6)
+                paw_f[leg] += abs(float(f6[0]))
+                paw_c[leg] = True
+                paw_slip[leg] += slip
+                paw_n[leg] += 1
+        for k in seen:   # the mean over the leg's touching points
+            if paw_n[k] > 1:
+                paw_slip[k] /= paw_n[k]
+            if leg_n[k] > 1:
+                leg_slip[k] /= leg_n[k]
         return paw_f, paw_c, paw_slip, leg_c, leg_slip
 
-    def _make_frame(self, contact: tuple[np.ndarray, ...], accel: np.ndarray, *,
-                    switches: np.ndarray) -> SensorFrame:
-        d = self.data
+    def _state(self) -> tuple[list[float], list[float], tuple[float, float, float]]:
+        """The free joint's state as Python floats: qpos (all), qvel[0:6], roll-pitch-yaw."""
+        qp = self._qpos.tolist()
+        return qp, self._qvel[0:6].tolist(), _euler(qp[3:7])
+
+    def _make_frame(self, contact: tuple[list, ...], accel: tuple[float, float, float], *,
+                    switches: list[bool],
+                    state: tuple[list[float], list[float], tuple[float, float, float]]
+                    ) -> SensorFrame:
+        """The frame of the current MuJoCo state; ``state``: :meth:`_state` of it.
+
+        Its small vectors are views of two arrays made per frame, one of floats and one of
+        flags: building an array from a Python list costs far more than its values, a view
+        little. Each frame has arrays of its own; nothing is shared between frames."""
         paw_f, paw_c, paw_slip, leg_c, leg_slip = contact
         self._n_stat += 1
-        self._paw_count += paw_c
-        self._leg_count += leg_c
-        self._slip_sum += paw_slip   # zero where not in contact
-        qp = d.qpos
-        x, y, z = float(qp[0]), float(qp[1]), float(qp[2])
-        quat = qp[3:7].copy()
-        roll, pitch, yaw = _euler(quat)
-        r2 = d.xmat[self._trunk, 6:9]     # third row of the trunk rotation
-        qv = d.qvel
-        wz = float(r2[0] * qv[3] + r2[1] * qv[4] + r2[2] * qv[5])
+        n = self._n_stat
+        pc = self._paw_count = [c + a for c, a in zip(self._paw_count, paw_c)]
+        lc = self._leg_count = [c + a for c, a in zip(self._leg_count, leg_c)]
+        self._slip_sum = [c + a for c, a in zip(self._slip_sum, paw_slip)]  # 0 if no contact
+        qp, (vx, vy, _, w0, w1, w2), (roll, pitch, yaw) = state
+        x, y, z = qp[0], qp[1], qp[2]
+        r20, r21, r22 = self._trunk_z_row.tolist()   # third row of the trunk rotation
+        wz = r20 * w0 + r21 * w1 + r22 * w2
         cy, sy = math.cos(yaw), math.sin(yaw)
-        vx, vy = float(qv[0]), float(qv[1])
-        n = max(self._n_stat, 1)
-        truth = GroundTruth(
-            pose=np.array([x, y, yaw]),
-            twist=np.array([cy * vx + sy * vy, -sy * vx + cy * vy, wz]),
-            position=np.array([x, y, z]), orientation=quat, body_height=z,
-            pitch=pitch, roll=roll, paw_contact=paw_c, paw_force=paw_f, paw_slip=paw_slip,
-            leg_contact=leg_c, leg_slip=leg_slip, contact_fraction=self._paw_count / n,
-            leg_contact_fraction=self._leg_count / n,
-            fallen=bool(r2[2] < self.options.fallen_up_z),
-            joint_torques=d.actuator_force.copy())
-        return SensorFrame(
-            stamp=round(self._frame * FRAME_DT, 9),
-            joint_positions=self.encoders.read(qp[self._qadr], self.rng),
-            paw_contacts=switches,
-            acceleration=self.accelerometer.read(accel, self.rng),
-            back_switch=self.field.switch_pressed and self.robot.sensors.back_switch,
-            alive=self._alive,
+        rng = self.rng
+        joints = self.encoders.read(self._joint_qpos, rng)
+        acc = self.accelerometer.read_values(accel, rng)
+        v = np.array([x, y, yaw, cy * vx + sy * vy, -sy * vx + cy * vy, wz, x, y, z]
+                     + qp[3:7] + paw_f + paw_slip + leg_slip + [c / n for c in pc]
+                     + [c / n for c in lc] + acc)
+        flags = np.array(paw_c + leg_c + switches)
+        truth = _new(GroundTruth)   # GroundTruth(...) without its __init__ (_check_fields)
+        truth.__dict__.update(
+            pose=v[0:3], twist=v[3:6], position=v[6:9], orientation=v[9:13], body_height=z,
+            pitch=pitch, roll=roll, paw_contact=flags[0:4], paw_force=v[13:17],
+            paw_slip=v[17:21], leg_contact=flags[4:8], leg_slip=v[21:25],
+            contact_fraction=v[25:29], leg_contact_fraction=v[29:33],
+            fallen=r22 < self._fallen_up_z, joint_torques=self._actuator_force.copy())
+        frame = _new(SensorFrame)
+        frame.__dict__.update(
+            stamp=round(self._frame * FRAME_DT, 9), joint_positions=joints,
+            paw_contacts=flags[8:12], acceleration=v[33:36],
+            back_switch=self.field.phase != 'walk' and self._back_switch, alive=self._alive,
             truth=truth)
+        return frame

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -54,15 +55,19 @@ class FieldProtocol:
         self.phase = 'walk'
         self.turns = 0
         self._t_phase = 0.0
-        self._vel = np.zeros(2)
+        self._vel = [0.0, 0.0]   # filtered velocity, Python floats (updated every frame)
         self._start = np.zeros(3)
         self._start_yaw = 0.0
         self._shift = np.zeros(2)
+        o = options
+        self._next = {'press': ('lift', o.press_time), 'lift': ('turn', o.lift_time),
+                      'turn': ('lower', o.turn_time), 'lower': ('release', o.lower_time),
+                      'release': ('walk', o.release_time)}
 
     def reset(self) -> None:
         """Back to walking, filter cleared."""
         self.phase = 'walk'
-        self._vel[:] = 0.0
+        self._vel = [0.0, 0.0]
 
     @property
     def switch_pressed(self) -> bool:
@@ -74,40 +79,43 @@ class FieldProtocol:
         """The hand holds the trunk (lift, turn, lower)."""
         return self.phase in ('lift', 'turn', 'lower')
 
-    def update(self, t: float, dt: float, position: np.ndarray, yaw: float,
-               velocity: np.ndarray) -> None:
-        """Advance the state machine at the end of a frame (ground-truth pose and velocity)."""
+    def update(self, t: float, dt: float, position: Sequence[float] | np.ndarray, yaw: float,
+               velocity: Sequence[float] | np.ndarray) -> None:
+        """Advance the state machine at the end of a frame (ground-truth pose and velocity:
+        (3,) world position and linear velocity)."""
         o = self.options
         if not o.enabled:
             return
         a = dt / max(o.velocity_filter, dt)
-        self._vel += a * (velocity[:2] - self._vel)
+        vx, vy = self._vel
+        self._vel = [vx + a * (float(velocity[0]) - vx), vy + a * (float(velocity[1]) - vy)]
         if self.phase == 'walk':
             out = self._outward(position[:2])
-            if out is not None and float(self._vel @ out) > o.min_speed:
+            if out is not None and float(np.array(self._vel) @ out) > o.min_speed:
                 self._begin('press', t)
-                self._start = position.copy()
+                self._start = np.array(position, dtype=float)
                 self._start_yaw = yaw
                 self._shift = -o.setback * out
             return
         elapsed = t - self._t_phase
-        nxt = {'press': ('lift', o.press_time), 'lift': ('turn', o.lift_time),
-               'turn': ('lower', o.turn_time), 'lower': ('release', o.lower_time),
-               'release': ('walk', o.release_time)}[self.phase]
+        nxt = self._next[self.phase]
         if elapsed >= nxt[1] - 1e-9:
             if self.phase == 'release':
                 self.turns += 1
-                self._vel[:] = 0.0
+                self._vel = [0.0, 0.0]
             self._begin(nxt[0], t)
 
     def _begin(self, phase: str, t: float) -> None:
         self.phase = phase
         self._t_phase = t
 
-    def _outward(self, xy: np.ndarray) -> np.ndarray | None:
+    def _outward(self, xy: Sequence[float] | np.ndarray) -> np.ndarray | None:
         """Unit outward normal of the nearest edge within the margin, else None."""
         o = self.options
         hx, hy = 0.5 * o.length - o.margin, 0.5 * o.width - o.margin
+        x, y = float(xy[0]), float(xy[1])
+        if -hx <= x <= hx and -hy <= y <= hy:   # inside (the common case; NaN goes on)
+            return None
         n = np.zeros(2)
         if xy[0] > hx:
             n[0] = 1.0
@@ -122,19 +130,29 @@ class FieldProtocol:
 
     def target(self, t: float) -> tuple[np.ndarray, float]:
         """Scripted trunk position (3,) and yaw at time t while holding."""
+        x, y, z, yaw = self.target_values(t)
+        return np.array([x, y, z]), yaw
+
+    def target_values(self, t: float) -> tuple[float, float, float, float]:
+        """:meth:`target` as Python floats x, y, z, yaw (the hand evaluates it every physics
+        step)."""
         o = self.options
         elapsed = t - self._t_phase
-        p = self._start.copy()
+        x, y, z = self._start.tolist()
         yaw = self._start_yaw
         if self.phase == 'lift':
-            p[2] += o.lift_height * _smooth(elapsed / o.lift_time)
+            z += o.lift_height * _smooth(elapsed / o.lift_time)
         elif self.phase == 'turn':
             s = _smooth(elapsed / o.turn_time)
-            p[2] += o.lift_height
-            p[:2] += s * self._shift
+            z += o.lift_height
+            sx, sy = self._shift.tolist()
+            x += s * sx
+            y += s * sy
             yaw += math.pi * s
         elif self.phase == 'lower':
-            p[2] += o.lift_height * (1.0 - _smooth(elapsed / o.lower_time)) + 0.003
-            p[:2] += self._shift
+            z += o.lift_height * (1.0 - _smooth(elapsed / o.lower_time)) + 0.003
+            sx, sy = self._shift.tolist()
+            x += sx
+            y += sy
             yaw += math.pi
-        return p, yaw
+        return x, y, z, yaw
