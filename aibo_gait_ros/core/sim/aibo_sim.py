@@ -175,11 +175,19 @@ class AiboSim:
         self._xpos = d.xpos
         self._accel_view = d.sensordata[self._accel_adr:self._accel_adr + 3]
         self._trunk_z_row = d.xmat[self._trunk, 6:9]   # third row of the trunk rotation
+        self._trunk_rot = d.xmat[self._trunk].reshape(3, 3)
+        self._trunk_com = d.xipos[self._trunk]
+        self._trunk_wrench = d.xfrc_applied[self._trunk]   # (6,) force, torque
+        self._quat = d.qpos[3:7]
+        self._omega = d.qvel[3:6]
+        self._body_vel = d.qvel[0:6]   # the free joint's velocity
+        self._target_q = np.zeros(4)   # the hand's buffers for mju_mulQuat, mju_subQuat
+        self._rot_err = np.zeros(3)
         self._actuator_force = d.actuator_force
         q = self._qadr
         if not np.all(np.diff(q) == 1):
             raise BackendError('the model\'s joint angles must be consecutive in qpos')
-        self._joint_qpos = d.qpos[q[0]:q[-1] + 1]   # the 12 joints, JOINT_NAMES order
+        self._joint_start = int(q[0])   # qpos[start:start + 12]: the joints, JOINT_NAMES order
         self._fallen_up_z = o.fallen_up_z
         self._back_switch = robot.sensors.back_switch
         self._gain0 = m.actuator_gainprm.copy()
@@ -346,7 +354,7 @@ class AiboSim:
     def step(self, command_positions: np.ndarray) -> SensorFrame:
         """Advance one 8 ms frame with joint targets ``command_positions`` (12,) rad."""
         cmd = np.asarray(command_positions, dtype=float)
-        if cmd.shape != (12,) or not math.isfinite(float(cmd.sum())):
+        if cmd.shape != (12,) or not math.isfinite(cmd.sum()):
             raise BackendError(f'command must be 12 finite joint angles, got {cmd!r}')
         m, d = self.model, self.data
         o = self.options
@@ -363,20 +371,19 @@ class AiboSim:
         a0, a1, a2 = self._accel
         hold = self.field.holding
         if hold or d.time < self._push_until:
-            xfrc = d.xfrc_applied
+            wrench = self._trunk_wrench
             for _ in range(o.substeps):
-                xfrc[self._trunk] = 0.0
+                wrench[:] = 0.0
                 if hold:
                     self._apply_hand()
                 if d.time < self._push_until:
-                    r = d.xmat[self._trunk].reshape(3, 3)
-                    xfrc[self._trunk, 3:6] += r[:, 0] * self._push_torque
+                    wrench[3:6] += self._trunk_rot[:, 0] * self._push_torque
                 _mj_step(m, d)
                 s0, s1, s2 = sd.tolist()
                 a0 += al * (s0 - a0)
                 a1 += al * (s1 - a1)
                 a2 += al * (s2 - a2)
-            xfrc[self._trunk] = 0.0
+            wrench[:] = 0.0
         else:
             for _ in range(o.substeps):
                 _mj_step(m, d)
@@ -446,35 +453,34 @@ class AiboSim:
         d = self.data
         fp = self.field
         px, py, pz, yaw = fp.target_values(d.time)
-        target_q = np.zeros(4)
+        target_q = self._target_q
         if self._hold_yaw != fp._start_yaw:   # the hand's start orientation, per pick-up
             self._hold_yaw = fp._start_yaw
             self._hold_q = self._hold_quat()
         mujoco.mju_mulQuat(target_q, _quat_yaw(yaw - fp._start_yaw), self._hold_q)
-        qpos, qvel = self._qpos, self._qvel
-        x, y, z = qpos[0:3].tolist()
-        vx, vy, vz = qvel[0:3].tolist()
+        x, y, z = self._qpos[0:3].tolist()
+        vx, vy, vz = self._qvel[0:3].tolist()
         k, c = o.hand_stiffness, o.hand_damping
         fx = k * (px - x) - c * vx
         fy = k * (py - y) - c * vy
         fz = k * (pz - z) - c * vz
         fz += self._weight
-        err = np.zeros(3)
-        mujoco.mju_subQuat(err, target_q, qpos[3:7])   # in the trunk's local frame
-        r = d.xmat[self._trunk].reshape(3, 3)
-        wx, wy, wz = (r @ qvel[3:6]).tolist()   # angular velocity, world frame
+        err = self._rot_err
+        mujoco.mju_subQuat(err, target_q, self._quat)   # in the trunk's local frame
+        r = self._trunk_rot
+        wx, wy, wz = (r @ self._omega).tolist()   # angular velocity, world frame
         ex, ey, ez = (r @ err).tolist()
         k, c = o.hand_rot_stiffness, o.hand_rot_damping
         tx = k * ex - c * wx
         ty = k * ey - c * wy
         tz = k * ez - c * wz
         # the hand holds the trunk at its origin; xfrc acts at the centre of mass
-        cx, cy, cz = d.xipos[self._trunk].tolist()
+        cx, cy, cz = self._trunk_com.tolist()
         rx, ry, rz = x - cx, y - cy, z - cz
         tx += ry * fz - rz * fy
         ty += rz * fx - rx * fz
         tz += rx * fy - ry * fx
-        d.xfrc_applied[self._trunk] += (fx, fy, fz, tx, ty, tz)
+        self._trunk_wrench += (fx, fy, fz, tx, ty, tz)
 
     def _hold_quat(self) -> np.ndarray:
         """Orientation when the hand took the robot: level, with the start yaw."""
@@ -532,7 +538,7 @@ class AiboSim:
             leg_n[leg] += 1
             if paw:
                 mujoco.mj_contactForce(m, d, i, f6)
-                paw_f[leg] += abs(float(f6[0]))
+                paw_f[leg] += abs(f6.item(0))
                 paw_c[leg] = True
                 paw_slip[leg] += slip
                 paw_n[leg] += 1
@@ -546,7 +552,7 @@ class AiboSim:
     def _state(self) -> tuple[list[float], list[float], tuple[float, float, float]]:
         """The free joint's state as Python floats: qpos (all), qvel[0:6], roll-pitch-yaw."""
         qp = self._qpos.tolist()
-        return qp, self._qvel[0:6].tolist(), _euler(qp[3:7])
+        return qp, self._body_vel.tolist(), _euler(qp[3:7])
 
     def _make_frame(self, contact: tuple[list, ...], accel: tuple[float, float, float], *,
                     switches: list[bool],
@@ -554,26 +560,33 @@ class AiboSim:
                     ) -> SensorFrame:
         """The frame of the current MuJoCo state; ``state``: :meth:`_state` of it.
 
-        Its small vectors are views of two arrays made per frame, one of floats and one of
-        flags: building an array from a Python list costs far more than its values, a view
-        little. Each frame has arrays of its own; nothing is shared between frames."""
+        The encoders' and the accelerometer's noise come from one draw of 15 standard
+        normals: the generator's normal stream does not depend on how it is split into calls
+        (12 then 3 give the same values). The frame's small vectors are views of two arrays
+        made per frame, one of floats and one of flags: building an array from a Python list
+        costs far more than its values, a view little. Each frame has arrays of its own."""
         paw_f, paw_c, paw_slip, leg_c, leg_slip = contact
         self._n_stat += 1
         n = self._n_stat
-        pc = self._paw_count = [c + a for c, a in zip(self._paw_count, paw_c)]
-        lc = self._leg_count = [c + a for c, a in zip(self._leg_count, leg_c)]
-        self._slip_sum = [c + a for c, a in zip(self._slip_sum, paw_slip)]  # 0 if no contact
+        pc, lc, ss = self._paw_count, self._leg_count, self._slip_sum
+        fractions = [0.0] * 8
+        for i in range(4):
+            pc[i] += paw_c[i]
+            lc[i] += leg_c[i]
+            ss[i] += paw_slip[i]   # zero where not in contact
+            fractions[i] = pc[i] / n
+            fractions[4 + i] = lc[i] / n
         qp, (vx, vy, _, w0, w1, w2), (roll, pitch, yaw) = state
         x, y, z = qp[0], qp[1], qp[2]
         r20, r21, r22 = self._trunk_z_row.tolist()   # third row of the trunk rotation
         wz = r20 * w0 + r21 * w1 + r22 * w2
         cy, sy = math.cos(yaw), math.sin(yaw)
-        rng = self.rng
-        joints = self.encoders.read(self._joint_qpos, rng)
-        acc = self.accelerometer.read_values(accel, rng)
+        noise = self.rng.standard_normal(15).tolist()
         v = np.array([x, y, yaw, cy * vx + sy * vy, -sy * vx + cy * vy, wz, x, y, z]
-                     + qp[3:7] + paw_f + paw_slip + leg_slip + [c / n for c in pc]
-                     + [c / n for c in lc] + acc)
+                     + qp[3:7] + paw_f + paw_slip + leg_slip + fractions
+                     + self.accelerometer.values(accel, noise[12:15])
+                     + self.encoders.values(qp[self._joint_start:self._joint_start + 12],
+                                            noise[0:12]))
         flags = np.array(paw_c + leg_c + switches)
         truth = _new(GroundTruth)   # GroundTruth(...) without its __init__ (_check_fields)
         truth.__dict__.update(
@@ -584,7 +597,7 @@ class AiboSim:
             fallen=r22 < self._fallen_up_z, joint_torques=self._actuator_force.copy())
         frame = _new(SensorFrame)
         frame.__dict__.update(
-            stamp=round(self._frame * FRAME_DT, 9), joint_positions=joints,
+            stamp=round(self._frame * FRAME_DT, 9), joint_positions=v[36:48],
             paw_contacts=flags[8:12], acceleration=v[33:36],
             back_switch=self.field.phase != 'walk' and self._back_switch, alive=self._alive,
             truth=truth)

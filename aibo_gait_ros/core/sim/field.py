@@ -60,6 +60,8 @@ class FieldProtocol:
         self._start_yaw = 0.0
         self._shift = np.zeros(2)
         o = options
+        self._hx = 0.5 * o.length - o.margin   # half the field less the margin
+        self._hy = 0.5 * o.width - o.margin
         self._next = {'press': ('lift', o.press_time), 'lift': ('turn', o.lift_time),
                       'turn': ('lower', o.turn_time), 'lower': ('release', o.lower_time),
                       'release': ('walk', o.release_time)}
@@ -90,6 +92,9 @@ class FieldProtocol:
         vx, vy = self._vel
         self._vel = [vx + a * (float(velocity[0]) - vx), vy + a * (float(velocity[1]) - vy)]
         if self.phase == 'walk':
+            x, y = float(position[0]), float(position[1])
+            if -self._hx <= x <= self._hx and -self._hy <= y <= self._hy:
+                return   # inside the margins (the common case; a NaN goes on)
             out = self._outward(position[:2])
             if out is not None and float(np.array(self._vel) @ out) > o.min_speed:
                 self._begin('press', t)
@@ -111,11 +116,7 @@ class FieldProtocol:
 
     def _outward(self, xy: Sequence[float] | np.ndarray) -> np.ndarray | None:
         """Unit outward normal of the nearest edge within the margin, else None."""
-        o = self.options
-        hx, hy = 0.5 * o.length - o.margin, 0.5 * o.width - o.margin
-        x, y = float(xy[0]), float(xy[1])
-        if -hx <= x <= hx and -hy <= y <= hy:   # inside (the common case; NaN goes on)
-            return None
+        hx, hy = self._hx, self._hy
         n = np.zeros(2)
         if xy[0] > hx:
             n[0] = 1.0

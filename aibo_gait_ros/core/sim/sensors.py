@@ -11,6 +11,7 @@ and frame (the draw order and count fix the stream).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -52,6 +53,29 @@ class Encoders:
             np.rint(meas, out=meas)
             meas *= self.resolution
         return meas
+
+    def values(self, q: Sequence[float], z: Sequence[float]) -> list[float]:
+        """:meth:`read` of angles ``q`` with the standard normal draws ``z`` given, on Python
+        floats: the same bits as :meth:`read`. ``round`` rounds half to even like ``np.rint``;
+        a zero keeps the sign ``rint`` gives it; a NaN or an infinite angle (which ``round``
+        refuses) goes through numpy."""
+        noise, res = self.noise, self.resolution
+        meas = [a + noise * e for a, e in zip(q, z)]
+        if res <= 0.0:
+            return meas
+        out = []
+        try:
+            for v in meas:
+                x = v / res
+                k = round(x)
+                out.append(k * res if k else math.copysign(0.0, x) * res)
+        except (ValueError, OverflowError):
+            a = np.array(meas)
+            a /= res
+            np.rint(a, out=a)
+            a *= res
+            return a.tolist()
+        return out
 
 
 class PawSwitches:
@@ -125,12 +149,12 @@ class Accelerometer:
         """Measured acceleration (m/s², body frame) for the true specific force (3,): a new
         array. ``clip(a + noise·z, -limit, limit)``, per axis (a NaN stays NaN, as in
         ``np.clip``)."""
-        return np.array(self.read_values(specific_force, rng))
+        return np.array(self.values(specific_force, rng.standard_normal(3).tolist()))
 
-    def read_values(self, specific_force: Sequence[float] | np.ndarray,
-                    rng: np.random.Generator) -> list[float]:
-        """:meth:`read` as a list of 3 Python floats."""
-        z0, z1, z2 = rng.standard_normal(3).tolist()
+    def values(self, specific_force: Sequence[float] | np.ndarray,
+               z: Sequence[float]) -> list[float]:
+        """:meth:`read` with the 3 standard normal draws ``z`` given, as Python floats."""
+        z0, z1, z2 = z
         a0, a1, a2 = _floats(specific_force)
         noise, hi = self.noise, self.limit
         lo = -hi
