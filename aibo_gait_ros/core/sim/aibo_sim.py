@@ -38,6 +38,9 @@ from aibo_gait_ros.core.sim.sensors import Accelerometer, Encoders, NoiseOptions
 GRAVITY = 9.81
 _mj_step = mujoco.mj_step
 _OBJ_BODY = mujoco.mjtObj.mjOBJ_BODY
+# MuJoCo's sensor history (its last samples kept in MjData.history): with it a frame's physics
+# steps are one mj_step call, the accelerometer low-pass reading each step's sample afterwards
+_SENSOR_HISTORY = hasattr(mujoco, 'mj_initSensorHistory')
 
 
 _new = object.__new__
@@ -111,6 +114,17 @@ def standing_pose(robot: RobotConfig, height: float = 0.105) -> np.ndarray:
     return q
 
 
+def _finite_command(cmd: np.ndarray, values: list[float]) -> bool:
+    """Whether ``cmd.sum()`` is finite (the check of a command: no NaN, no infinity).
+
+    Decided on the Python floats when every value lies within ±1e300 and their sum is finite:
+    then no order of summation overflows and numpy's sum is finite too. Otherwise (a NaN, an
+    infinity, an enormous value) numpy's sum decides, as it always did."""
+    if math.isfinite(sum(values)) and -1e300 < min(values) and max(values) < 1e300:
+        return True
+    return math.isfinite(cmd.sum())
+
+
 def _quat_yaw(yaw: float) -> np.ndarray:
     return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
 
@@ -141,16 +155,22 @@ class AiboSim:
             raise BackendError(f'substeps={o.substeps}: physics steps must be ≤ 2 ms')
         self.seed = seed
         self.rng = np.random.default_rng(seed)
-        self.model = build_model(robot, timestep=FRAME_DT / o.substeps)
+        self.model = build_model(robot, timestep=FRAME_DT / o.substeps,
+                                 accel_history=o.substeps if _SENSOR_HISTORY else 0)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
         self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         self._lower = robot.joint_lower.copy()
         self._upper = robot.joint_upper.copy()
+        # the commands are clipped on Python floats unless a limit is zero (numpy's SIMD
+        # maximum and minimum may tell -0.0 from 0.0 differently than a comparison does)
+        self._limits = None if np.any(self._lower == 0.0) or np.any(self._upper == 0.0) \
+            else list(zip(self._lower.tolist(), self._upper.tolist()))
         self._trunk = m.body('trunk').id
         self._floor = m.geom('floor').id
-        self._accel_adr = m.sensor_adr[m.sensor('accel').id]
+        self._accel_id = m.sensor('accel').id
+        self._accel_adr = m.sensor_adr[self._accel_id]
         # geom -> leg index for lower-leg geoms; paw geoms flagged
         self._geom_leg = np.full(m.ngeom, -1)
         self._geom_paw = np.zeros(m.ngeom, dtype=bool)
@@ -174,6 +194,12 @@ class AiboSim:
         self._ctrl = d.ctrl
         self._xpos = d.xpos
         self._accel_view = d.sensordata[self._accel_adr:self._accel_adr + 3]
+        # the accelerometer's history, MuJoCo's layout: user slot, cursor (the newest sample),
+        # substeps times, substeps x 3 values
+        self._accel_history = None
+        if _SENSOR_HISTORY:
+            h = int(m.sensor_historyadr[self._accel_id])
+            self._accel_history = d.history[h:h + 2 + 4 * o.substeps]
         self._trunk_z_row = d.xmat[self._trunk, 6:9]   # third row of the trunk rotation
         self._trunk_rot = d.xmat[self._trunk].reshape(3, 3)
         self._trunk_com = d.xipos[self._trunk]
@@ -267,6 +293,20 @@ class AiboSim:
         mujoco.mj_forward(m, d)
         self._placements += 1
 
+    def _restart_history(self) -> None:
+        """Refill the accelerometer's history with samples before the clock's time.
+
+        MuJoCo keeps a history sorted by time and inserts a step's sample as the newest only
+        if it is later than the newest kept; after the clock is set back (reset) the samples
+        of the next steps would land among the old ones. The values do not matter: every
+        frame reads only the samples of its own steps."""
+        if self._accel_history is None:
+            return
+        n = self.options.substeps
+        times = self.data.time + (np.arange(n) - n) * self.model.opt.timestep
+        mujoco.mj_initSensorHistory(self.model, self.data, self._accel_id, times,
+                                    np.zeros((n, 3)), float(self._accel_history[0]))
+
     def _settle(self, seconds: float) -> None:
         n = int(round(seconds / self.model.opt.timestep))
         if n > 0:
@@ -289,6 +329,7 @@ class AiboSim:
         self._place(q, x, y, yaw)
         self._settle(self.options.settle_time)
         self.data.time = 0.0
+        self._restart_history()
         self._cmd = q.copy()
         self._frame = 0
         self._alive = True
@@ -354,11 +395,18 @@ class AiboSim:
     def step(self, command_positions: np.ndarray) -> SensorFrame:
         """Advance one 8 ms frame with joint targets ``command_positions`` (12,) rad."""
         cmd = np.asarray(command_positions, dtype=float)
-        if cmd.shape != (12,) or not math.isfinite(cmd.sum()):
+        values = cmd.tolist() if cmd.shape == (12,) else None
+        if values is None or not _finite_command(cmd, values):
             raise BackendError(f'command must be 12 finite joint angles, got {cmd!r}')
         m, d = self.model, self.data
         o = self.options
-        self._cmd = np.minimum(np.maximum(cmd, self._lower), self._upper)
+        # clipped to the joint limits: np.minimum(np.maximum(cmd, lower), upper) per element
+        # (no NaN gets here)
+        if self._limits is None:
+            self._cmd = np.minimum(np.maximum(cmd, self._lower), self._upper)
+        else:
+            self._cmd = [hi if (c := lo if v < lo else v) > hi else c
+                         for v, (lo, hi) in zip(values, self._limits)]
         if self._alive or self._restart_until > 0:
             self._ctrl[:] = self._cmd if self._alive else self._stand
         f = o.faults
@@ -384,13 +432,23 @@ class AiboSim:
                 a1 += al * (s1 - a1)
                 a2 += al * (s2 - a2)
             wrench[:] = 0.0
-        else:
+        elif self._accel_history is None:
             for _ in range(o.substeps):
                 _mj_step(m, d)
                 s0, s1, s2 = sd.tolist()
                 a0 += al * (s0 - a0)
                 a1 += al * (s1 - a1)
                 a2 += al * (s2 - a2)
+        else:   # one call; then each step's sample, oldest first, from the history
+            n = o.substeps
+            _mj_step(m, d, n)
+            h = self._accel_history.tolist()
+            newest = int(h[1])
+            for i in range(newest + 1, newest + 1 + n):
+                j = 2 + n + 3 * (i % n)
+                a0 += al * (h[j] - a0)
+                a1 += al * (h[j + 1] - a1)
+                a2 += al * (h[j + 2] - a2)
         accel = self._accel = (a0, a1, a2)
         self._frame += 1
         t = d.time = self._frame * FRAME_DT   # no float drift in the stamps
@@ -582,11 +640,11 @@ class AiboSim:
         wz = r20 * w0 + r21 * w1 + r22 * w2
         cy, sy = math.cos(yaw), math.sin(yaw)
         noise = self.rng.standard_normal(15).tolist()
-        v = np.array([x, y, yaw, cy * vx + sy * vy, -sy * vx + cy * vy, wz, x, y, z]
-                     + qp[3:7] + paw_f + paw_slip + leg_slip + fractions
-                     + self.accelerometer.values(accel, noise[12:15])
-                     + self.encoders.values(qp[self._joint_start:self._joint_start + 12],
-                                            noise[0:12]))
+        v = np.fromiter([x, y, yaw, cy * vx + sy * vy, -sy * vx + cy * vy, wz, x, y, z,
+                         *qp[3:7], *paw_f, *paw_slip, *leg_slip, *fractions,
+                         *self.accelerometer.values(accel, noise[12:15]),
+                         *self.encoders.values(qp[self._joint_start:self._joint_start + 12],
+                                               noise[0:12])], np.float64, 48)
         flags = np.array(paw_c + leg_c + switches)
         truth = _new(GroundTruth)   # GroundTruth(...) without its __init__ (_check_fields)
         truth.__dict__.update(

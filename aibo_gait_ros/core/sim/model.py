@@ -8,7 +8,10 @@ MuJoCo applies joints of one body in order, so the rotator is the one nearest th
 ``LegKinematics.forward``. Collision geometry only against the floor: paw balls ``<leg>_paw``,
 knee/elbow spheres ``<leg>_kneeball``, the front lower legs' cowling as capsules along the arc
 (``<leg>_cowl<i>``), shin and upper-leg capsules, trunk box and head. Actuators: position
-servos (kp, kv, torque limit) named like the joints.
+servos (kp, kv, torque limit) named like the joints. Sensor: the accelerometer ``accel`` at
+``imu``, optionally with a history of its last ``accel_history`` physics steps (MuJoCo's sensor
+``nsample``), from which the simulator's low-pass reads every step of a frame after one
+``mj_step`` call.
 
 Friction: the paw balls (rubber pads) slide with the robot yaml's ``contact.friction``; every
 other robot part (plastic shell: forearm cowling, knees, shins, thighs, trunk, head) with
@@ -67,8 +70,9 @@ def shell_friction(robot: RobotConfig) -> float:
     return float(robot.contact.friction[0]) if value is None else float(value)
 
 
-def build_mjcf(robot: RobotConfig, *, timestep: float = 0.002) -> str:
-    """The MJCF text of ``robot`` with physics step ``timestep`` (s)."""
+def build_mjcf(robot: RobotConfig, *, timestep: float = 0.002, accel_history: int = 0) -> str:
+    """The MJCF text of ``robot`` with physics step ``timestep`` (s); ``accel_history`` > 0
+    keeps the accelerometer's last that many samples (needs MuJoCo's sensor history)."""
     c = robot.contact
     fr = _v(c.friction)
     mu_shell = shell_friction(robot)
@@ -157,15 +161,18 @@ def build_mjcf(robot: RobotConfig, *, timestep: float = 0.002) -> str:
                        f'{s.torque_limit:.6g}" ctrlrange="{lo[k]:.6g} {hi[k]:.6g}"/>')
     out.append('  </actuator>')
     out.append('  <sensor>')
-    out.append('    <accelerometer name="accel" site="imu"/>')
+    history = f' nsample="{int(accel_history)}"' if accel_history > 0 else ''
+    out.append(f'    <accelerometer name="accel" site="imu"{history}/>')
     out.append('  </sensor>')
     out.append('</mujoco>')
     return '\n'.join(out) + '\n'
 
 
-def build_model(robot: RobotConfig, *, timestep: float = 0.002) -> mujoco.MjModel:
-    """Compiled MuJoCo model of ``robot``."""
+def build_model(robot: RobotConfig, *, timestep: float = 0.002,
+                accel_history: int = 0) -> mujoco.MjModel:
+    """Compiled MuJoCo model of ``robot`` (arguments: :func:`build_mjcf`)."""
     if not 0.0 < timestep <= 0.002 + 1e-12:
         raise ValueError(f'physics timestep {timestep} s must be in (0, 2 ms]')
-    return mujoco.MjModel.from_xml_string(build_mjcf(robot, timestep=timestep))
+    return mujoco.MjModel.from_xml_string(build_mjcf(robot, timestep=timestep,
+                                                     accel_history=accel_history))
 

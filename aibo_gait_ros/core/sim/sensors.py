@@ -63,19 +63,15 @@ class Encoders:
         meas = [a + noise * e for a, e in zip(q, z)]
         if res <= 0.0:
             return meas
-        out = []
-        try:
-            for v in meas:
-                x = v / res
-                k = round(x)
-                out.append(k * res if k else math.copysign(0.0, x) * res)
+        copysign = math.copysign
+        try:   # round(x) * res is 0.0 (false) exactly when rint(x) is ±0.0
+            return [round(x) * res or copysign(0.0, x) * res for x in [v / res for v in meas]]
         except (ValueError, OverflowError):
             a = np.array(meas)
             a /= res
             np.rint(a, out=a)
             a *= res
             return a.tolist()
-        return out
 
 
 class PawSwitches:
