@@ -17,6 +17,7 @@
     handoff_delay: 1.0
     hold_timeout: 4.0
     batch_frames: 4
+    lookahead: 1
     publish_frames: false
     start_time: 0.0
     wait_for_readers: ['']
