@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import math
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from aibo_gait_ros.conversions import gait_to_msg
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.robot.config import JOINT_NAMES
+from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import GaitParameters
 from aibo_gait_ros.nodes.common import latched_qos
@@ -158,7 +160,47 @@ def test_hold_without_assessor_progress_walks_on_after_hold_timeout(ros, start_n
     from aibo_gait_ros.nodes.common import latched_qos
     prog = ros.node('assessor_stand_in').create_publisher(FitnessProgress, 'fitness/progress',
                                                           latched_qos())
+    # the engine runs free meanwhile (about 30 ms of sim time per ms here): progress well
+    # ahead of the last frame seen, so that it arrives before the engine gets there
     t = stamp_ns(f.commands[-1].header.stamp)
-    prog.publish(_progress(t + 2_000_000_000))
+    prog.publish(_progress(t + 30_000_000_000))
     assert ros.spin_until(lambda: 'waiting for the assessor again' in engine.output(), 20.0)
-    assert _last_settles_at(ros, f, t + 2_200_000_000), engine.output()
+    assert _last_settles_at(ros, f, t + 30_200_000_000), engine.output()
+
+
+def test_answers_reach_lookahead_batches_ahead(ros, start_node):
+    """lookahead 1 (the default), batch_frames 4: the batch ending at frame 0 is answered with
+    frames 0–7 (two batches), the batch ending at frame 4 with frames 8–11 (only the frames not
+    yet answered, up to 4 + 2 × 4 − 1), a repeated batch with nothing; lookahead 0 answers the
+    four frames from the batch's last one. Every frame's targets are the same either way (the
+    engine computes a frame from its stamp alone)."""
+    from aibo_gait_ros.msg import SensorBatch
+
+    def answers(extra: list[str], batches: list[list[int]]) -> list[tuple[int, list]]:
+        engine = start_node('walking_engine', ros_args=extra)
+        node = ros.node('batches_' + str(len(extra)))
+        pub = node.create_publisher(SensorBatch, 'sensor_batch', 10)
+        got: list[JointTrajectory] = []
+        node.create_subscription(JointTrajectory, 'joint_command_batch', got.append, 50)
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 20.0), engine.output()
+        out = []
+        for frames in batches:
+            n = len(got)
+            f = [k * 8_000_000 for k in frames]
+            m = SensorBatch(stamps=[Time(sec=0, nanosec=t) for t in f],
+                            joint_names=list(JOINT_NAMES), positions=[0.0] * (12 * len(f)),
+                            paw_names=list(LEGS), paw_contacts=[False] * (4 * len(f)),
+                            accelerations=[0.0, 0.0, 9.81] * len(f), back_switch=[False] * len(f))
+            m.header.stamp = m.stamps[-1]
+            pub.publish(m)
+            ros.spin_until(lambda: len(got) > n, 3.0)
+            out += [(stamp_ns(c.header.stamp) // 8_000_000, [list(p.positions) for p in c.points])
+                    for c in got[n:]]
+        engine.stop()
+        return out
+
+    ahead = answers([], [[0], [1, 2, 3, 4], [1, 2, 3, 4]])
+    assert [(first, len(points)) for first, points in ahead] == [(0, 8), (8, 4)]
+    plain = answers(['-p', 'lookahead:=0'], [[0], [1, 2, 3, 4]])
+    assert [(first, len(points)) for first, points in plain] == [(0, 4), (4, 4)]
+    assert plain[0][1] + plain[1][1] == ahead[0][1]
