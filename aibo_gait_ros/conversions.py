@@ -438,18 +438,25 @@ def _batch_rows(msg: MessageLike, array: str, width: int) -> np.ndarray:
     return np.asarray(values).reshape(n, width)
 
 
-def _batch_columns(names: Sequence[str], needed: Sequence[str], what: str) -> list[int]:
-    """The columns of ``needed`` among a batch's ``names``; InputMessageError naming the
-    missing or duplicate ones."""
+def _columns(names: Sequence[str], needed: Sequence[str], topic: str, what: str,
+             known: Sequence[str] = ()) -> list[int]:
+    """The columns of ``needed`` among ``names``; InputMessageError naming the missing or
+    duplicate ones (and the unknown names given, among ``known``)."""
     names = list(names)
     dup = _first_duplicate(names)
     if dup is not None:
-        raise InputMessageError(f'sensor_batch: {what} {dup!r} given twice')
+        raise InputMessageError(f'{topic}: {what} {dup!r} given twice')
     index = {n: i for i, n in enumerate(names)}
     missing = [n for n in needed if n not in index]
     if missing:
-        raise InputMessageError(f'sensor_batch: {what}(s) {", ".join(missing)} missing')
+        unknown = sorted(set(names) - set(known)) if known else []
+        extra = f' (unknown names: {", ".join(unknown[:4])})' if unknown else ''
+        raise InputMessageError(f'{topic}: {what}(s) {", ".join(missing)} missing{extra}')
     return [index[n] for n in needed]
+
+
+def _batch_columns(names: Sequence[str], needed: Sequence[str], what: str) -> list[int]:
+    return _columns(names, needed, 'sensor_batch', what)
 
 
 def sensor_batch_stamps(msg: MessageLike) -> list[float]:
@@ -560,16 +567,8 @@ def joint_state_to_angles(msg: MessageLike, needed: Sequence[str]) -> dict[str, 
     names, pos = list(msg.name), list(msg.position)
     if len(names) != len(pos):
         raise InputMessageError(f'joint_states: {len(names)} names but {len(pos)} positions')
-    dup = _first_duplicate(names)
-    if dup is not None:
-        raise InputMessageError(f'joint_states: joint {dup!r} given twice')
-    index = {n: i for i, n in enumerate(names)}
-    missing = [n for n in needed if n not in index]
-    if missing:
-        unknown = sorted(set(names) - set(JOINT_NAMES))
-        extra = f' (unknown names: {", ".join(unknown[:4])})' if unknown else ''
-        raise InputMessageError(f'joint_states: joint(s) {", ".join(missing)} missing{extra}')
-    out = {n: float(pos[index[n]]) for n in needed}
+    cols = _columns(names, needed, 'joint_states', 'joint', JOINT_NAMES)
+    out = {n: float(pos[c]) for n, c in zip(needed, cols)}
     bad = [n for n, v in out.items() if not math.isfinite(v)]
     if bad:
         raise InputMessageError(f'joint_states: angle of {", ".join(bad)} is not finite')
