@@ -8,7 +8,7 @@ For users with a full ROS 2 installation; the launch package is not on PyPI, so
 """
 from __future__ import annotations
 
-from aibo_gait_ros.learn.graph import NodeSpec, build_graph
+from aibo_gait_ros.learn.graph import NodeSpec, build_graph, graph_part
 from aibo_gait_ros.learn.options import from_launch, launch_arguments
 
 
@@ -32,7 +32,9 @@ def generate_launch_description():
 
     def make_nodes(context):
         values = {a: LaunchConfiguration(a).perform(context) for a in arguments}
-        return [Node(**node_kwargs(s)) for s in build_graph(from_launch(values))]
+        opts = from_launch(values)
+        # part:=robots on a robot machine beside `aibo-gait learn --part manager` elsewhere
+        return [Node(**node_kwargs(s)) for s in graph_part(build_graph(opts), opts)]
 
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default) for name, default in arguments.items()]

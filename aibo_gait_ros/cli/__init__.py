@@ -29,6 +29,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: the DDS variables ensure_local_dds sets when the user has not
+LOCAL_DDS = ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS', 'ROS_DOMAIN_ID')
+
+
 def ensure_local_dds(env: dict[str, str] | None = None) -> dict[str, str]:
     """Set loopback-only discovery, a per-run domain id and UDP transport unless already chosen.
 
@@ -104,6 +108,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
+    # which of them this run picked, not the user: `learn --part` needs the user's domain id
+    args.dds_picked = frozenset(k for k in LOCAL_DDS if k not in os.environ)
     ensure_local_dds()
     try:
         return int(runners[args.command](args) or 0)

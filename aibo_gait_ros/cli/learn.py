@@ -6,6 +6,11 @@ progress, then re-walks the start and the best gait on fresh seeds (without ROS)
 report.md with plots into --out-dir. A node that dies is restarted and the run goes on;
 Ctrl-C stops everything with the checkpoint kept, and --resume DIR continues the run.
 Every option below is also a launch argument of launch/learn.launch.py, with the same name.
+
+On several machines: set the same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET on
+each, run --part manager on one (the results folder is there) and --part robots (or robotK)
+with the same options on the others; a robots part exits 0 once the manager reports the
+budget reached.
 """
 from __future__ import annotations
 
@@ -22,7 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_learn_options(p)
     p.add_argument('--resume', type=Path, default=None, metavar='DIR',
                    help="continue the run in DIR from its checkpoint, with the options it was "
-                        'started with (--max-evaluations may raise the budget)')
+                        'started with (--max-evaluations may raise the budget, --part change '
+                        'the part)')
 
 
 def options(args: argparse.Namespace) -> LearnOptions:
@@ -43,6 +49,8 @@ def options(args: argparse.Namespace) -> LearnOptions:
             override = {'resume': True, 'out_dir': str(out)}
             if args.max_evaluations != LearnOptions.max_evaluations:
                 override['max_evaluations'] = args.max_evaluations
+            if args.part != LearnOptions.part:
+                override['part'] = args.part
             try:
                 return from_saved(data, **override)
             except (TypeError, ValueError) as exc:
@@ -60,4 +68,10 @@ def options(args: argparse.Namespace) -> LearnOptions:
 
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.learn.run import learn
-    return learn(options(args))
+    opts = options(args)
+    picked = args.dds_picked
+    if opts.part != 'all' and 'ROS_DOMAIN_ID' in picked:
+        raise AiboGaitError(f'--part {opts.part} needs ROS_DOMAIN_ID set, the same on every '
+                            'machine of the run: without it each aibo-gait picks a domain of '
+                            'its own and the parts never meet')
+    return learn(opts, picked=picked)

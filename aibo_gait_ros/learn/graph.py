@@ -23,7 +23,7 @@ from typing import Any
 import yaml
 
 from aibo_gait_ros.core.bridge.pacing import START_TIME
-from aibo_gait_ros.learn.options import LearnOptions
+from aibo_gait_ros.learn.options import LearnOptions, part_robot
 
 ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
                'motion_requester')
@@ -141,3 +141,20 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
         'run_id': f'learn-s{opts.seed}', 'handoff_delay': opts.handoff_delay,
     }))
     return specs
+
+
+def graph_part(specs: list[NodeSpec], opts: LearnOptions) -> list[NodeSpec]:
+    """The nodes of ``specs`` (the whole graph of ``opts``) that ``opts.part`` starts.
+
+    Every machine of a multi-machine run builds the whole graph from the same options and
+    starts only its part, so each node's seed, namespace and start pose are those of the
+    one-machine run.
+    """
+    if opts.part == 'all':
+        return list(specs)
+    if opts.part == 'manager':
+        return [s for s in specs if s.executable == 'evolution_manager']
+    namespaces = robot_namespaces(opts.robots)
+    k = part_robot(opts.part)
+    mine = namespaces if k is None else [namespaces[k - 1]]
+    return [s for s in specs if s.executable in ROBOT_NODES and s.namespace in mine]

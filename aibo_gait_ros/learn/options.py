@@ -29,6 +29,16 @@ from aibo_gait_ros.nodes import EXECUTORS
 OPTIONS_FILE = 'learn.json'
 #: where a run's results folder goes when no out_dir is given (under the current directory)
 RESULTS = 'results'
+#: the parts of the learn graph a machine can run (besides robot1..robotK, one robot's nodes)
+PARTS = ('all', 'manager', 'robots')
+
+
+def part_robot(part: str) -> int | None:
+    """K of a ``robotK`` part (1-based), else None."""
+    digits = part[len('robot'):]
+    if part.startswith('robot') and digits.isdigit() and not digits.startswith('0'):
+        return int(digits)
+    return None
 
 
 def _opt(default: Any, help: str, *, choices: tuple = (), launch: bool = True,
@@ -86,6 +96,14 @@ class LearnOptions:
                               're-walked after learning', launch=False, metavar='N')
     final: bool = _opt(True, 're-walk the start and the best gait and write the report after '
                        'learning', launch=False)
+    part: str = _opt('all', 'the part of the graph this machine runs, for learning on several '
+                     'machines (the same options and ROS_DOMAIN_ID on each, '
+                     'ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET): all; manager: the evolution '
+                     'manager and the learn loop (progress, final re-walk, report: the results '
+                     "live here); robots: every robot's nodes; robotK: robot K's. A robots part "
+                     "waits for the manager's evolution/status, then starts its nodes, and "
+                     'exits 0 once the status reports the budget reached (1 if the manager '
+                     'leaves before)', metavar='PART')
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -99,6 +117,11 @@ class LearnOptions:
                           ('restart_every', 0), ('final_repeats', 1), ('seed', 0)):
             if getattr(self, name) < low:
                 raise ValueError(f'{name} must be >= {low}, got {getattr(self, name)}')
+        k = part_robot(self.part)
+        if self.part not in PARTS and not (k is not None and k <= self.robots):
+            each = 'robot1' if self.robots == 1 else f'robot1..robot{self.robots}'
+            raise ValueError(f'part must be all, manager, robots or {each} (robots is '
+                             f'{self.robots}), got {self.part!r}')
         if self.batch_frames > 16:
             raise ValueError(f'batch_frames must be <= 16, got {self.batch_frames}')
         if not 0.0 <= self.handoff_delay <= 60.0:
@@ -112,6 +135,11 @@ class LearnOptions:
     @property
     def accelerated(self) -> bool:
         return self.clock_mode == 'accelerated'
+
+    @property
+    def runs_manager(self) -> bool:
+        """This part runs the evolution manager and the learn loop."""
+        return self.part in ('all', 'manager')
 
 
 def _fields(kind: str) -> list[dataclasses.Field]:

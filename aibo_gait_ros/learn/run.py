@@ -6,6 +6,11 @@ one progress line per evaluation, then re-walks the start and the best gait on f
 (without ROS) and writes ``summary.json`` and ``report.md`` with plots. A node that dies is
 restarted and the run goes on; Ctrl-C, SIGTERM and SIGHUP stop every node cleanly with the
 checkpoint kept.
+
+On several machines each runs a part of the graph (``LearnOptions.part``): the manager part
+is this loop with the evolution manager alone, so the results live on its machine; a robots
+part (:func:`serve_robots`) starts its robots' nodes once the manager is heard and stops them
+when the manager's status reports the budget reached.
 """
 from __future__ import annotations
 
@@ -17,18 +22,25 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import Collection
 
 from aibo_gait_ros.core.evolution.run_files import read_history, told, write_atomic
 from aibo_gait_ros.core.paths import default_gait
 from aibo_gait_ros.core.requests import make_scenario
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.core.trial.walk import evaluate_gait
-from aibo_gait_ros.learn.graph import build_graph, robot_namespaces
+from aibo_gait_ros.learn.graph import build_graph, graph_part, robot_namespaces
 from aibo_gait_ros.learn.monitor import LearnMonitor
 from aibo_gait_ros.learn.options import OPTIONS_FILE, LearnOptions
 from aibo_gait_ros.learn.report import write_report
 from aibo_gait_ros.learn.supervisor import Supervisor, SupervisorError
 
+#: s without a publisher of evolution/status after which a robots part takes the manager for
+#: gone (its supervisor restarts a manager that died within a few seconds)
+MANAGER_GONE = 10.0
+#: s a manager part keeps the manager up after the budget, until its final status is out and
+#: the robots' walking engines have left (they stop on that status)
+ROBOTS_LEAVE = 15.0
 
 
 def evaluations_done(rows: list[dict[str, str]]) -> int:
@@ -118,13 +130,27 @@ def final_evaluation(opts: LearnOptions, out: Path, repeats: int) -> dict:
     return result
 
 
-def learn(opts: LearnOptions) -> int:
-    """Run the learn graph for ``opts`` (its ``out_dir`` made and holding ``learn.json``) to its
-    budget, then the final re-walk and the report; the exit code of ``aibo-gait learn``."""
+def dds_line(picked: Collection[str] = ()) -> str:
+    """The DDS settings the run's processes get; ``picked``: the variables the CLI chose
+    because the user had not (cli.ensure_local_dds)."""
+    domain = os.environ.get('ROS_DOMAIN_ID')
+    scope = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    return (f'  DDS: ROS_DOMAIN_ID={domain}'
+            + (' (picked for this run)' if 'ROS_DOMAIN_ID' in picked else '')
+            + f', discovery {scope}'
+            + (' (the default: this machine only)'
+               if 'ROS_AUTOMATIC_DISCOVERY_RANGE' in picked else ''))
+
+
+def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
+    """Run this machine's part of the learn graph for ``opts`` (its ``out_dir`` made and
+    holding ``learn.json``): the whole graph or the manager part to the budget, then the final
+    re-walk and the report; a robots part until the manager reports the budget reached. The
+    exit code of ``aibo-gait learn``; ``picked`` as for :func:`dds_line`."""
     out = Path(opts.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / OPTIONS_FILE, json.dumps(dataclasses.asdict(opts), indent=2) + '\n')
-    specs = build_graph(opts)
+    specs = graph_part(build_graph(opts), opts)
     events: list[str] = []
 
     def event(msg: str) -> None:
@@ -144,11 +170,20 @@ def learn(opts: LearnOptions) -> int:
         raise KeyboardInterrupt
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, on_stop)
-    print(f'aibo-gait learn: {len(specs)} nodes, {opts.robots} simulated {opts.robot}, '
+    part = '' if opts.part == 'all' else f'part {opts.part}: '
+    print(f'aibo-gait learn: {part}{len(specs)} nodes, {opts.robots} simulated {opts.robot}, '
           f'scenario {opts.scenario}, optimizer {opts.optimizer}, '
           f'{opts.max_evaluations} evaluations -> {out}', flush=True)
-    print(f'  DDS: ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID")} '
-          f'discovery {os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")}', flush=True)
+    print(dds_line(picked), flush=True)
+    if opts.part != 'all' and os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST':
+        print('  discovery LOCALHOST: only parts on this machine meet; on several '
+              'machines set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET', flush=True)
+    if not opts.runs_manager:
+        return serve_robots(opts, sup, stop_requested)
+    if opts.part == 'manager':
+        print(f'  the robots run elsewhere: aibo-gait learn --part robots (or robot1..robotK) '
+              f'with the same options and ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID")}',
+              flush=True)
     monitor = LearnMonitor(robot_namespaces(opts.robots), out,
                            domain_id=int(os.environ['ROS_DOMAIN_ID']))
     monitor.start()
@@ -165,6 +200,8 @@ def learn(opts: LearnOptions) -> int:
             if evaluations_done(rows) >= opts.max_evaluations:
                 break
             time.sleep(0.5)
+        if opts.part == 'manager' and not stop_requested:
+            robots_leave(monitor, opts)
         interrupted = bool(stop_requested)
     except KeyboardInterrupt:
         interrupted = True
@@ -197,3 +234,86 @@ def learn(opts: LearnOptions) -> int:
                   f'{fin["best"]["mean_speed_x"]:.3f} m/s (x{fin["speedup"]:.2f}), '
                   f'{len(rows)} evaluations in {_fmt_time(wall)}; report: {out / "report.md"}')
     return 0
+
+
+def robots_leave(monitor: LearnMonitor, opts: LearnOptions) -> None:
+    """Wait (up to ROBOTS_LEAVE s) until the manager's status shows the budget reached and no
+    walking engine subscribes to gait_parameters any more.
+
+    The history row of the last evaluation is written before the manager publishes the status
+    that tells the robots parts to stop, and the manager republishes it every second while it
+    runs: stopped at once, it could take the final status with it (seen as a robots part
+    waiting for a manager that had left).
+    """
+    topics = [f'/{ns}/gait_parameters' if ns else '/gait_parameters'
+              for ns in robot_namespaces(opts.robots)]
+    deadline = time.monotonic() + ROBOTS_LEAVE
+    while time.monotonic() < deadline:
+        status = monitor.status
+        if (status is not None and status.evaluations >= opts.max_evaluations
+                and not any(monitor.node.count_subscribers(t) for t in topics)):
+            return
+        time.sleep(0.2)
+
+
+def serve_robots(opts: LearnOptions, sup: Supervisor, stop_requested: list[int]) -> int:
+    """A robots part: wait for the evolution manager's status, start the robot nodes, print
+    the manager's progress, stop them when it reports the budget reached (exit 0), when no
+    manager has published its status for MANAGER_GONE s (1), or on a signal (130).
+
+    The nodes start only once the manager is heard because the fitness assessor's start-up
+    gate waits for the manager's subscription, and a gate shut for ``gate_timeout`` s ends
+    the node (a restart the supervisor counts): started first, the robots would use up their
+    restarts while the other machine is being set up. Ground truth of these robots goes to
+    this machine's ``ground_truth.csv``; the manager's machine records it as well.
+    """
+    out = Path(opts.out_dir)
+    monitor = LearnMonitor(list(dict.fromkeys(m.spec.namespace for m in sup.nodes)), out,
+                           domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    monitor.start()
+    print('  waiting for the evolution manager (evolution/status) ...', flush=True)
+    code = 130
+    try:
+        while not stop_requested and monitor.status is None:
+            time.sleep(0.2)
+        if stop_requested:
+            raise KeyboardInterrupt
+        if monitor.status.evaluations < opts.max_evaluations:
+            print(f'  evolution manager heard: starting {len(sup.nodes)} nodes', flush=True)
+            sup.start()
+        heard, shown = time.monotonic(), -1
+        while not stop_requested:
+            sup.poll()
+            status = monitor.status
+            now = time.monotonic()
+            if monitor.node.count_publishers('/evolution/status'):
+                heard = now
+            if status.evaluations != shown:
+                shown = status.evaluations
+                best = status.best_fitness
+                print(f'gen {status.generation}  eval {status.evaluations}/'
+                      f'{opts.max_evaluations}  best f={"-" if math.isnan(best) else f"{best:.3g}"}'
+                      f'  (evolution manager)', flush=True)
+            if status.evaluations >= opts.max_evaluations:
+                print(f'aibo-gait learn: the evolution manager reports the budget of '
+                      f'{opts.max_evaluations} evaluations reached; stopping the robot nodes',
+                      flush=True)
+                code = 0
+                break
+            if now - heard > MANAGER_GONE:
+                print(f'aibo-gait learn: the evolution manager left after {status.evaluations} '
+                      f'of {opts.max_evaluations} evaluations; stopping the robot nodes',
+                      file=sys.stderr, flush=True)
+                code = 1
+                break
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print('aibo-gait learn: interrupted; stopping the robot nodes', flush=True)
+        code = 130
+    except SupervisorError as exc:
+        print(f'aibo-gait learn: {exc}', file=sys.stderr)
+        code = 1
+    finally:
+        sup.stop()
+        monitor.close()
+    return code

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from aibo_gait_ros.learn.graph import SIM_CLOCK_NODES, LearnOptions, build_graph, robot_namespaces
+from aibo_gait_ros.learn.graph import (ROBOT_NODES, SIM_CLOCK_NODES, LearnOptions, build_graph,
+                                       graph_part, robot_namespaces)
 
 SHARE_LAUNCH = Path(sys.prefix) / 'share' / 'aibo_gait_ros' / 'launch' / 'learn.launch.py'
 
@@ -141,3 +142,25 @@ def test_bad_options_are_refused_for_cli_and_launch_alike():
                          ({'fitness_odometry': 'forearm'}, 'fitness_odometry must be one of')):
         with pytest.raises(ValueError, match=text):
             mod.from_launch(values)
+
+
+def test_the_parts_split_the_graph_into_the_machines_nodes():
+    """Each part is a subset of the whole graph of the same options, node for node (so seeds,
+    namespaces and start poses are the one-machine run's): manager is the evolution manager,
+    robots every robot's five nodes, robotK robot K's (namespace '' with one robot); manager
+    and robot1..robotK together are the whole graph, each node once."""
+    for robots in (1, 3):
+        whole = build_graph(LearnOptions(robots=robots))
+
+        def part(name):
+            return graph_part(build_graph(LearnOptions(robots=robots, part=name)),
+                              LearnOptions(robots=robots, part=name))
+        assert part('all') == whole
+        assert part('manager') == [s for s in whole if s.executable == 'evolution_manager']
+        assert part('robots') == [s for s in whole if s.executable != 'evolution_manager']
+        singles = [part(f'robot{k + 1}') for k in range(robots)]
+        for ns, mine in zip(robot_namespaces(robots), singles):
+            assert [s.executable for s in mine] == list(ROBOT_NODES)
+            assert {s.namespace for s in mine} == {ns}
+        pieces = part('manager') + [s for mine in singles for s in mine]
+        assert sorted(pieces, key=lambda s: s.label) == sorted(whole, key=lambda s: s.label)

@@ -74,3 +74,27 @@ def test_a_saved_options_file_with_an_unknown_key_is_refused():
     assert from_saved(saved) == LearnOptions(out_dir='/tmp/r')
     with pytest.raises(ValueError, match="unknown option 'evaluations'"):
         from_saved({**saved, 'evaluations': 3})
+
+
+@pytest.mark.parametrize('robots, part', [
+    (1, 'all'), (1, 'manager'), (1, 'robots'), (1, 'robot1'), (3, 'robot3'), (3, 'robots')])
+def test_parts_a_machine_can_run(robots, part):
+    """all, manager, robots and robot1..robotK (K up to --robots); only all and manager run
+    the evolution manager and the learn loop."""
+    opts = LearnOptions(robots=robots, part=part)
+    assert opts.runs_manager == (part in ('all', 'manager'))
+
+
+@pytest.mark.parametrize('kw, text', [
+    ({'part': 'robot3', 'robots': 2},
+     r"part must be all, manager, robots or robot1\.\.robot2 \(robots is 2\), got 'robot3'"),
+    ({'part': 'robot2'}, r"part must be all, manager, robots or robot1 \(robots is 1\)"),
+    ({'part': 'robot0', 'robots': 2}, "got 'robot0'"),
+    ({'part': 'robot01', 'robots': 2}, "got 'robot01'"),
+    ({'part': 'robot'}, "got 'robot'"),
+    ({'part': 'managers'}, "got 'managers'"),
+])
+def test_a_part_that_is_not_in_the_graph_is_refused(kw, text):
+    """A robot beyond --robots, or a name that is no part: one line naming the parts there are."""
+    with pytest.raises(ValueError, match=text):
+        LearnOptions(**kw)
