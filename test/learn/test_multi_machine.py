@@ -28,8 +28,9 @@ SMALL = ['--max-evaluations', str(EVALUATIONS), '--no-final']
 FIXTURE = Path(__file__).resolve().parents[1] / 'fixtures' / 'learn-seed0-20.csv'
 #: s; the two parts end in 12-20 s here
 TIMEOUT = 300.0
-#: bytes of covariance in one nav_msgs/Odometry: pose and twist, 6x6 float64 each
-ODOMETRY_COVARIANCE_BYTES = 2 * 36 * 8
+#: bytes of float64 in one frame of a SensorBatch of the simulated ERS-7: its stamp (8 bytes),
+#: 12 joint angles, the acceleration (3), the true pose (7) and twist (3)
+SENSOR_FRAME_BYTES = 8 + 8 * (12 + 3 + 7 + 3)
 
 
 @dataclass
@@ -152,19 +153,20 @@ def test_two_machines_learn_what_one_machine_learns(run):
 
 def test_the_traffic_went_over_the_veth(run):
     """The two parts talked over the veth pair: the manager's monitor counted F frames of
-    ground_truth/odom from the robots' namespace (its ground_truth.csv), each sample carrying
-    576 bytes of covariance, so at least F x 576 bytes left the robots' end and reached the
-    manager's. Packets: measured here ~6150 from the robots (Fast DDS sent each per-frame
-    sample in its own datagram, two topics to the monitor, ~3000 frames of which ~1600 in the
-    evaluations' windows) and ~850 back (the gaits, the status once a second,
-    acknowledgements); the bounds leave a factor 6-8 for samples packed together under load."""
+    ground truth from the robots' namespace (its ground_truth.csv), each frame carrying at
+    least SENSOR_FRAME_BYTES in the robot's sensor_batch, so at least F x 208 bytes left the
+    robots' end and reached the manager's. Measured here: ~2500 frames published, ~1600 of
+    them in the evaluations' windows, 1.7 MB in ~2750 packets from the robots (a
+    sensor_batch and a step_phase_batch per 4 frames, heartbeats, the fitness reports) and
+    ~830 back (the gaits, the status once a second, acknowledgements); the packet bounds
+    leave a factor 5-8 for batches packed together under load."""
     with open(run.out / 'manager' / 'ground_truth.csv', newline='') as f:
         frames = sum(int(r['frames']) for r in csv.DictReader(f))
     assert frames > 0
     robots, manager = run.traffic['robots'], run.traffic['manager']
-    assert robots['tx_bytes'] >= frames * ODOMETRY_COVARIANCE_BYTES, run.traffic
-    assert manager['rx_bytes'] >= frames * ODOMETRY_COVARIANCE_BYTES, run.traffic
-    assert robots['tx_packets'] >= 1000 and manager['rx_packets'] >= 1000, run.traffic
+    assert robots['tx_bytes'] >= frames * SENSOR_FRAME_BYTES, run.traffic
+    assert manager['rx_bytes'] >= frames * SENSOR_FRAME_BYTES, run.traffic
+    assert robots['tx_packets'] >= 500 and manager['rx_packets'] >= 500, run.traffic
     assert robots['rx_packets'] >= 100 and manager['tx_packets'] >= 100, run.traffic
 
 
