@@ -29,8 +29,10 @@ ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness
                'motion_requester')
 #: the robot nodes that read their node clock in accelerated mode (use_sim_time)
 SIM_CLOCK_NODES = ('motion_requester',)
-#: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph
-REQUEST_RATE = 25.0
+#: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph: each tick is a clock
+#: message, a timer callback and a cmd_vel for the engine, and the scenarios' requests change
+#: every few seconds at most
+REQUEST_RATE = 5.0
 #: s (steady clock) after which a shut start-up gate ends its node's process, so that the
 #: supervisor starts it anew (nodes.startup.StartGate: Fast DDS shared memory may never deliver
 #: to a process restarted after a kill -9); the gates open in 1–2 s, 5 s on a loaded machine
