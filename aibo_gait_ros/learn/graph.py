@@ -29,6 +29,8 @@ ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness
                'motion_requester')
 #: the robot nodes that read their node clock in accelerated mode (use_sim_time)
 SIM_CLOCK_NODES = ('motion_requester',)
+#: the node name of aibo-gait learn's monitor (learn/monitor.py), a reader of step_phase_batch
+MONITOR_NODE = 'aibo_gait_learn_monitor'
 #: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph: each tick is a clock
 #: message, a timer callback and a cmd_vel for the engine, and the scenarios' requests change
 #: every few seconds at most
@@ -77,8 +79,9 @@ def robot_namespaces(count: int) -> list[str]:
     return [''] if count == 1 else [f'robot{i + 1}' for i in range(count)]
 
 
-def build_graph(opts: LearnOptions) -> list[NodeSpec]:
-    """Every node of a learning run, robots first, the evolution manager last."""
+def build_graph(opts: LearnOptions, *, monitor: bool = False) -> list[NodeSpec]:
+    """Every node of a learning run, robots first, the evolution manager last; ``monitor``:
+    the run has aibo-gait learn's monitor, which each engine waits for at start-up."""
     accelerated = opts.accelerated
     mode = opts.clock_mode
     specs: list[NodeSpec] = []
@@ -110,7 +113,10 @@ def build_graph(opts: LearnOptions) -> list[NodeSpec]:
             'batch_frames': opts.batch_frames,
             # the start-up gate (nodes/startup.StartGate): sim time starts once the odometry
             # estimator and the assessor, connected, subscribe to step_phase_batch
-            **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor']}
+            # (and ``monitor``: aibo-gait learn's monitor, so that ground_truth.csv has the
+            # first gaits too: its subscriptions are discovered in their own time)
+            **({'wait_for_readers': ['odometry_estimator', 'fitness_assessor',
+                                     *([MONITOR_NODE] if monitor else [])]}
                if accelerated else {}),
             # the gait's clock starts when the bridge restarts the robot, not when the bridge
             # receives the first answer (a command in flight for 0.17 s would let the engine

@@ -19,6 +19,7 @@ from rclpy.experimental import EventsExecutor
 
 from aibo_gait_ros.conversions import (InputMessageError, batch_stamps_ns,
                                        sensor_batch_back_switch, sensor_batch_truth_twist)
+from aibo_gait_ros.learn.graph import MONITOR_NODE
 from aibo_gait_ros.learn.truth import TRUTH_FIELDS, TruthRecord, TruthSpeed
 from aibo_gait_ros.msg import EvolutionStatus, SensorBatch, StepPhaseBatch
 from aibo_gait_ros.nodes.common import reliable_qos, subscribe_fields
@@ -103,7 +104,7 @@ class LearnMonitor:
         self._lock = threading.Lock()
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('aibo_gait_learn_monitor', context=self.context)
+        self.node = rclpy.create_node(MONITOR_NODE, context=self.context)
         self.robots = [_Robot(ns, self._write) for ns in namespaces]
         q = reliable_qos(250)
         for r in self.robots:

@@ -150,7 +150,7 @@ def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
     out = Path(opts.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / OPTIONS_FILE, json.dumps(dataclasses.asdict(opts), indent=2) + '\n')
-    specs = graph_part(build_graph(opts), opts)
+    specs = graph_part(build_graph(opts, monitor=True), opts)
     events: list[str] = []
 
     def event(msg: str) -> None:
