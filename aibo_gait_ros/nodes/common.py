@@ -9,9 +9,11 @@ spun with ``spin_once`` in a loop, which fires them (steady and sim time).
 from __future__ import annotations
 
 import os
+import re
 import signal
 import sys
 import threading
+import time
 from typing import Callable, Sequence
 
 import rclpy
@@ -151,3 +153,23 @@ def reliable_qos(depth: int):
     return QoSProfile(depth=depth, history=QoSHistoryPolicy.KEEP_LAST,
                       reliability=QoSReliabilityPolicy.RELIABLE,
                       durability=QoSDurabilityPolicy.VOLATILE)
+
+
+class Warnings:
+    """At most one warning a second per kind of problem, so that a bad stream at 125 Hz is told
+    once a second and another problem is still told (rclpy's ``throttle_duration_sec`` is per
+    call site and would hide the second behind the first). The kind is the text with its
+    numbers stripped, or one given; at most ``keep`` kinds are remembered."""
+
+    def __init__(self, logger, period: float = 1.0, keep: int = 256) -> None:
+        self.logger, self.period, self.keep = logger, period, keep
+        self._last: dict[str, float] = {}
+
+    def warn(self, text: str, kind: str | None = None) -> None:
+        kind = re.sub(r'[0-9.]+', '#', text) if kind is None else kind
+        now = time.monotonic()
+        if now - self._last.get(kind, -1e9) >= self.period:
+            if len(self._last) >= self.keep:
+                self._last.clear()
+            self._last[kind] = now
+            self.logger.warning(text)

@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import math
-import re
 import sys
-import time
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -27,7 +25,7 @@ from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT, ROBOT_NAMES
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, SensorBatch,
                                StepOdometry, StepPhase, StepPhaseBatch)
-from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
+from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, latched_qos, reliable_qos, run_node,
                                         subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
@@ -181,7 +179,7 @@ class FitnessAssessorNode(Node):
         self._never_seen_warned: float | None = None
         self.create_timer(float(v['poll_period']), self._poll, clock=self._steady)
         self._last_phase = 0.0
-        self._warned: dict[str, float] = {}
+        self._warnings = Warnings(self.get_logger())
         self.get_logger().info(
             f'assessing {self._config.transition:g} s + {self._config.assess:g} s windows, '
             f'fitness odometry {self._config.fitness_odometry}, sensor timeout '
@@ -219,11 +217,11 @@ class FitnessAssessorNode(Node):
             stamps = sensor_batch_stamps(msg)
             acc = sensor_batch_accelerations(msg)
         except InputMessageError as exc:
-            self._warn_imu(f'skipped a sensor_batch: {exc}')
+            self._warnings.warn(f'skipped a sensor_batch: {exc}')
             return
         ok = np.isfinite(acc).all(axis=1)
         if not ok.all():
-            self._warn_imu(f'skipped {int(np.count_nonzero(~ok))} sensor_batch frame(s): '
+            self._warnings.warn(f'skipped {int(np.count_nonzero(~ok))} sensor_batch frame(s): '
                            'acceleration is not finite')
             stamps = [t for t, good in zip(stamps, ok) if good]
             acc = acc[ok]
@@ -236,20 +234,9 @@ class FitnessAssessorNode(Node):
         try:
             stamp, a = imu_to_acceleration(msg)
         except InputMessageError as exc:
-            self._warn_imu(f'skipped an imu sample: {exc}')
+            self._warnings.warn(f'skipped an imu sample: {exc}')
             return
         self._report(self._assessor.on_imu(stamp, a))
-
-    def _warn_imu(self, text: str) -> None:
-        """At most one warning a second per kind of problem (numbers stripped from the text):
-        a bad stream floods at 125 Hz, but another problem is still told."""
-        kind = re.sub(r'[0-9.]+', '#', text)
-        now = time.monotonic()
-        if now - self._warned.get(kind, -10.0) >= 1.0:
-            if len(self._warned) > 256:
-                self._warned.clear()
-            self._warned[kind] = now
-            self.get_logger().warning(text)
 
     def _on_edge(self, msg: BackSwitchEdge) -> None:
         stamp = stamp_to_float(msg.header.stamp)

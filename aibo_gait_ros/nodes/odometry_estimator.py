@@ -5,7 +5,6 @@ import json
 import math
 import re
 import sys
-import time
 from functools import partial
 
 import numpy as np
@@ -36,7 +35,8 @@ from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS, ROBOT_NAMES, load
 from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.msg import (FootContacts, SensorBatch, StepOdometry, StepPhase,
                                StepPhaseBatch)
-from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
+from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, reliable_qos, run_node,
+                                        subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
                                          subscribe_when_connected)
@@ -219,7 +219,7 @@ class OdometryEstimatorNode(Node):
                 raise OdometryError(f'step_log {log}: {exc.strerror or exc}') from None
         self._last_odom = -float('inf')
         self._late = 0
-        self._warned: dict[str, float] = {}
+        self._warnings = Warnings(self.get_logger())
         self.skipped_frames = 0
         qos = reliable_qos(int(v['queue_depth']))
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
@@ -379,10 +379,7 @@ class OdometryEstimatorNode(Node):
                    f'skipped the frame at t={stamp:.3f}: {exc}')
 
     def _warn(self, kind: str, text: str) -> None:
-        now = time.monotonic()
-        if now - self._warned.get(kind, -10.0) >= 1.0:
-            self._warned[kind] = now
-            self.get_logger().warning(text)
+        self._warnings.warn(text, kind)
 
 
 def main(args=None) -> int:

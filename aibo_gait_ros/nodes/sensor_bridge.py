@@ -28,7 +28,8 @@ from aibo_gait_ros.core.robot.joints import (JointCommandError, validate_command
                                              validate_commands)
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts, SensorBatch
 from trajectory_msgs.msg import JointTrajectory
-from aibo_gait_ros.nodes.common import EXECUTOR, reliable_qos, run_node, subscribe_fields
+from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, reliable_qos, run_node,
+                                        subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented, from_fields
 
 PARAMETERS = (
@@ -172,7 +173,7 @@ class SensorBridge(Node):
         self.held = None                     # last valid command (12,)
         self.started = False                 # first command received
         self.rejected = 0
-        self._warned: dict[str, float] = {}
+        self._warnings = Warnings(self.get_logger())
         self.frames = 0
         self.lock = LockStep(timeout)
         # realtime: the commands by the frame they answer, and the answers' latency
@@ -323,7 +324,7 @@ class SensorBridge(Node):
             q = validate_command(msg.name, msg.position, self.robot)
         except JointCommandError as exc:
             self.rejected += 1
-            self._warn_once_per_second(f'rejected: {exc} (holding the last valid command)')
+            self._warnings.warn(f'rejected: {exc} (holding the last valid command)')
             q = None
         self._answer(time_to_ns(msg.header.stamp), None if q is None else [q])
 
@@ -334,7 +335,7 @@ class SensorBridge(Node):
             commands = list(validate_commands(points, self.robot))
         except (InputMessageError, JointCommandError) as exc:
             self.rejected += 1
-            self._warn_once_per_second(f'rejected a command batch: {exc} (holding the last '
+            self._warnings.warn(f'rejected a command batch: {exc} (holding the last '
                                        f'valid command)')
             self._answer(time_to_ns(msg.header.stamp), None)
             return
@@ -365,15 +366,6 @@ class SensorBridge(Node):
             self.block_since = None
             return False
         return True
-
-    def _warn_once_per_second(self, text: str) -> None:
-        """Log each distinct reason at most once a second (a bad stream floods at 125 Hz)."""
-        now = time.monotonic()
-        if now - self._warned.get(text, -1e9) >= 1.0:
-            if len(self._warned) > 256:
-                self._warned.clear()
-            self._warned[text] = now
-            self.get_logger().warning(text)
 
     def _check_lockstep(self) -> None:
         now = self.steady.now().nanoseconds * 1e-9
