@@ -8,13 +8,17 @@ Niederberger, Guzzella & Koumoutsakos 2009, "A method for handling uncertainty i
 optimization ...", IEEE TEC 13(1)): its re-evaluations become a second batch per iteration,
 so they too run asynchronously on the robots. pycma draws from ``numpy.random``'s global
 generator; this wrapper gives it a private sampler (its ``randn`` option) and swaps in its own
-legacy state around every pycma call, so runs are reproducible from the injected Generator,
-serializable, and leave the global state untouched.
+legacy state around every pycma call, so runs are reproducible from the injected Generator
+and leave the global state untouched.
+
+Its state is data only: the two seeds drawn at the start and the fitnesses of every finished
+batch. Restoring rebuilds pycma from the seeds and replays those batches (a few milliseconds a
+generation), then checks that the replay arrives at the checkpoint's current batch, so a
+checkpoint can neither run code nor silently restore a different strategy.
 """
 from __future__ import annotations
 
-import base64
-import pickle
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Mapping
@@ -92,13 +96,19 @@ class CMAES(BatchOptimizer):
             np.random.set_state(saved)
 
     def _init_state(self) -> None:
+        self._build(int(self.rng.integers(2**32)), int(self.rng.integers(2**32)))
+
+    def _build(self, global_seed: int, sampler_seed: int) -> None:
+        """pycma's strategy from its two seeds, before any batch."""
         cma = _import_cma()
         s = self.settings
-        self._np_state = np.random.RandomState(int(self.rng.integers(2**32))).get_state()
-        # pycma's samples come from its 'randn' option: a private RandomState, pickled with the
-        # strategy (so a restored strategy continues it); its few other draws from numpy's global
-        # generator (NoiseHandler, ...) run on self._np_state, swapped in by _call_cma
-        sampler = np.random.RandomState(int(self.rng.integers(2**32)))
+        self._seeds = (global_seed, sampler_seed)
+        self._batches: list[list[float]] = []  # the fitnesses of every finished batch, in order
+        self._np_state = np.random.RandomState(global_seed).get_state()
+        # pycma's samples come from its 'randn' option: a private RandomState (so a replayed
+        # strategy draws the same); its few other draws from numpy's global generator
+        # (NoiseHandler, ...) run on self._np_state, swapped in by _call_cma
+        sampler = np.random.RandomState(sampler_seed)
         options = {'CMA_stds': list(self.radius), 'bounds': [list(self.lower), list(self.upper)],
                    'randn': sampler.randn,
                    'seed': np.nan, 'verbose': -9, 'verb_log': 0, 'verb_disp': 0,
@@ -129,6 +139,7 @@ class CMAES(BatchOptimizer):
         return self._sample_batch()
 
     def _next_batch(self, xs: list[np.ndarray], fitnesses: np.ndarray) -> list[np.ndarray]:
+        self._batches.append([float(f) for f in fitnesses])
         per = fitnesses.reshape(-1, self._evals)
         if self._phase == 'sample':
             # pycma minimises: tell it −fitness
@@ -166,19 +177,37 @@ class CMAES(BatchOptimizer):
         return {str(k): jsonable(v) for k, v in dict(reasons).items()}
 
     def _extra_state(self) -> dict[str, Any]:
-        # pycma's state is a large object graph: kept as a base64 pickle (JSON-compatible, not
-        # human-readable; load only checkpoints you wrote yourself)
-        blob = pickle.dumps({'es': self._es, 'nh': self._nh, 'phase': self._phase, 'X': self._X,
-                             'values': self._values, 'idx': self._idx, 'evals': self._evals})
-        return {'pycma': base64.b64encode(blob).decode('ascii'),
-                'np_random': jsonable(self._np_state)}
+        return {'seeds': list(self._seeds), 'batches': self._batches}
 
     def _load_extra_state(self, state: Mapping[str, Any]) -> None:
-        _import_cma()
-        data = pickle.loads(base64.b64decode(state['pycma']))
-        self._es, self._nh = data['es'], data['nh']
-        self._phase, self._X, self._values = data['phase'], data['X'], data['values']
-        self._idx, self._evals = data['idx'], data['evals']
-        name, keys, pos, has_gauss, cached = state['np_random']
-        self._np_state = (str(name), np.array(keys, dtype=np.uint32), int(pos), int(has_gauss),
-                          float(cached))
+        if 'pycma' in state:
+            raise OptimizerError('this checkpoint holds a pickled CMA-ES state (code, not data) '
+                                 'and is not loaded; start a new run')
+        seeds, batches = state.get('seeds'), state.get('batches')
+        if (not isinstance(seeds, list) or len(seeds) != 2
+                or not all(isinstance(v, int) and 0 <= v < 2**32 for v in seeds)):
+            raise OptimizerError(f'CMA-ES state: seeds must be two integers in [0, 2**32), '
+                                 f'got {seeds!r}')
+        if not isinstance(batches, list) or not all(
+                isinstance(b, list) and b and all(isinstance(f, (int, float)) and math.isfinite(f)
+                                                  for f in b) for b in batches):
+            raise OptimizerError('CMA-ES state: batches must be lists of finite fitnesses')
+        if len(batches) != self.generation:
+            raise OptimizerError(f'CMA-ES state: {len(batches)} finished batches recorded for '
+                                 f'generation {self.generation}')
+        history, self.history = self.history, []
+        try:
+            self._build(*seeds)
+            xs = self._first_batch()
+            for b in batches:
+                if len(b) != len(xs):
+                    raise OptimizerError(f'CMA-ES state: a batch of {len(xs)} solutions has '
+                                         f'{len(b)} fitnesses')
+                self.history.append({})          # the entry _advance would have made
+                xs = self._next_batch(xs, np.array(b, dtype=float))
+        finally:
+            self.history = history
+        want = [c.x for c in self._batch]
+        if len(xs) != len(want) or not all(np.array_equal(a, b) for a, b in zip(xs, want)):
+            raise OptimizerError('CMA-ES state: replaying its batches does not arrive at the '
+                                 "checkpoint's current batch (damaged or edited checkpoint)")

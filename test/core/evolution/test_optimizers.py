@@ -159,10 +159,7 @@ def test_state_round_trip_continues_bit_identically(name):
     opt.tell(c[:1], [evaluate(c[0].x)])                  # one told, the rest handed out
     restored = optimizer_from_state(json.loads(json.dumps(opt.state_dict(), allow_nan=False)))
     assert type(restored) is type(opt)
-    a, b = restored.state_dict(), opt.state_dict()
-    for s in (a, b):                                     # pickle bytes are not canonical
-        (s.get('inner', s))['extra'].pop('pycma', None)
-    assert a == b
+    assert restored.state_dict() == opt.state_dict()
     for o in (opt, restored):
         o.release()
     trace = []
@@ -187,6 +184,67 @@ def test_runs_reproducible_from_seed(name):
         return opt.result().x
     assert np.array_equal(trace(7), trace(7))
     assert not np.array_equal(trace(7), trace(8))
+
+
+def _cmaes_state(name: str = 'cmaes') -> dict:
+    opt = build(name, seed=1)
+    for _ in range(4):
+        c = opt.ask_candidates()
+        opt.tell(c, [small_fitness(x.x) for x in c])
+    return json.loads(json.dumps(opt.state_dict(), allow_nan=False))
+
+
+@pytest.mark.parametrize('name', ['cmaes', 'cmaes+noise'])
+def test_cmaes_state_is_data_and_replays(name):
+    """CMA-ES's checkpoint state is two seeds and the fitnesses of the finished batches (4
+    generations here), nothing else: restoring replays them into pycma and arrives at the
+    same current batch."""
+    state = _cmaes_state(name)
+    assert set(state['extra']) == {'seeds', 'batches'}
+    assert len(state['extra']['batches']) == state['generation'] >= 4
+    restored = optimizer_from_state(state)
+    assert [c.x.tolist() for c in restored.current_batch()] == [m['x'] for m in state['batch']]
+
+
+def test_cmaes_state_with_a_pickle_is_refused_without_running_it(tmp_path):
+    """A checkpoint carrying a pickled pycma state (as older checkpoints did, or a crafted
+    one whose unpickling runs a command) is refused with a clear error; the command never
+    runs."""
+    import base64
+    import pickle
+
+    marker = tmp_path / 'ran'
+
+    class Payload:
+        def __reduce__(self):
+            return (open, (str(marker), 'w'))
+
+    state = _cmaes_state()
+    state['extra'] = {'pycma': base64.b64encode(pickle.dumps(Payload())).decode('ascii')}
+    with pytest.raises(OptimizerError, match='pickled CMA-ES state'):
+        optimizer_from_state(state)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize('damage', ['fitness', 'seed', 'missing batch', 'nan', 'text'])
+def test_cmaes_state_that_does_not_replay_is_refused(damage):
+    """Edited fitnesses (their order reversed) or an edited seed replay to another batch; a missing batch, a NaN or a string
+    is not a valid state: each is refused with a clear error instead of restoring a different
+    strategy."""
+    state = _cmaes_state()
+    extra = state['extra']
+    if damage == 'fitness':
+        extra['batches'][1] = extra['batches'][1][::-1]      # CMA-ES sees only the ranks
+    elif damage == 'seed':
+        extra['seeds'][1] = (extra['seeds'][1] + 1) % 2**32
+    elif damage == 'missing batch':
+        extra['batches'].pop()
+    elif damage == 'nan':
+        extra['batches'][0][0] = float('nan')
+    else:
+        extra['batches'][0] = 'abc'
+    with pytest.raises(OptimizerError, match='CMA-ES state'):
+        optimizer_from_state(state)
 
 
 def test_cmaes_leaves_global_numpy_random_alone():
