@@ -27,6 +27,8 @@ from aibo_gait_ros.core.schema import (
 
 CHECKPOINT = 'checkpoint.json'
 HISTORY = 'history.csv'
+#: the top-level keys of checkpoint.json
+CHECKPOINT_KEYS = ('manager', 'optimizer', 'history_bytes')
 BEST_GAIT = 'best_gait.yaml'
 
 
@@ -131,21 +133,35 @@ class RunFiles:
         write_atomic(self.checkpoint_path, json.dumps(data, allow_nan=False))
 
     def load_checkpoint(self) -> dict[str, Any]:
-        """The checkpoint, with ``history.csv`` truncated to the length it records."""
+        """The checkpoint, checked for its shape and against ``history.csv``; nothing is
+        changed (:meth:`cut_history` does that once the run has been restored from it)."""
         try:
             data = json.loads(self.checkpoint_path.read_text(encoding='utf-8'))
         except (OSError, ValueError) as exc:
             raise ManagerError(f'{self.checkpoint_path}: cannot read the checkpoint ({exc})') from None
-        size = int(data.get('history_bytes', 0))
+        if not isinstance(data, dict) or not all(k in data for k in CHECKPOINT_KEYS):
+            have = sorted(data) if isinstance(data, dict) else type(data).__name__
+            raise ManagerError(f'{self.checkpoint_path}: not a checkpoint of this package (needs '
+                               f'{", ".join(CHECKPOINT_KEYS)}; has {have})')
+        size = data['history_bytes']
+        header = len((','.join(history_columns(self.gene_names)) + '\n').encode('utf-8'))
+        if not isinstance(size, int) or isinstance(size, bool) or size < header:
+            raise ManagerError(f'{self.checkpoint_path}: history_bytes must be an integer of at '
+                               f'least the header\'s {header} bytes, got {size!r}')
         if not self.history_path.is_file() or self.history_path.stat().st_size < size:
             raise ManagerError(f'{self.history_path} is missing or shorter than the checkpoint '
                                f'records ({size} bytes)')
+        return data
+
+    def cut_history(self, data: Mapping[str, Any]) -> None:
+        """Cut ``history.csv`` to the length the checkpoint ``data`` records (the rows written
+        after it belong to evaluations the resumed run does again)."""
+        size = int(data['history_bytes'])
         with open(self.history_path, 'r+b') as f:
             f.truncate(size)
             f.flush()
             os.fsync(f.fileno())
         self.history_bytes = size
-        return data
 
     def write_best(self, result: OptimizerResult, *, run_id: str, robot: str | None = None,
                    schema: GaitSchema | None = None) -> Path | None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from aibo_gait_ros.core.errors import ManagerError
+from aibo_gait_ros.core.errors import AiboGaitError, ManagerError
 from aibo_gait_ros.core.evolution.manager import EvolutionManager, ManagerSettings
 from aibo_gait_ros.core.evolution.registry import build_optimizer, optimizer_from_state
 from aibo_gait_ros.core.evolution.run_files import RunFiles, seed_genes
@@ -75,11 +75,18 @@ def open_run(request: RunRequest, schema: GaitSchema) -> OpenedRun:
     files = RunFiles(directory, schema.names)
     if request.resume and files.has_checkpoint():
         data = files.load_checkpoint()
-        saved_run = data['manager']['settings']['run_id']
-        if run_id and run_id != saved_run:
-            raise ManagerError(f'{directory} holds run {saved_run!r}, not {run_id!r}')
-        core, abandoned = EvolutionManager.from_checkpoint(
-            data, optimizer_from_state(data['optimizer']), request.settings(saved_run))
+        try:
+            saved_run = str(data['manager']['settings']['run_id'])
+            if run_id and run_id != saved_run:
+                raise ManagerError(f'{directory} holds run {saved_run!r}, not {run_id!r}')
+            core, abandoned = EvolutionManager.from_checkpoint(
+                data, optimizer_from_state(data['optimizer']), request.settings(saved_run))
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            if isinstance(exc, AiboGaitError):
+                raise
+            raise ManagerError(f'{files.checkpoint_path}: damaged checkpoint '
+                               f'({type(exc).__name__}: {exc})') from None
+        files.cut_history(data)          # only now that the run is restored from it
         return OpenedRun(core, files, saved_run, True, [('info', (
             f'resumed run {saved_run} from {files.checkpoint_path}: generation {core.generation}, '
             f'{core.evaluations} evaluations, {core.history_rows} history rows; abandoned in '

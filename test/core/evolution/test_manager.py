@@ -203,6 +203,7 @@ def test_checkpoint_resume_continues_identically(tmp_path):
     files2 = RunFiles(tmp_path / 'run', SCHEMA.names)
     data = files2.load_checkpoint()
     m2, abandoned = EvolutionManager.from_checkpoint(data, optimizer_from_state(data['optimizer']))
+    files2.cut_history(data)
     assert abandoned == [in_flight.gait_id]
     assert len(files2.read_history()) == rows_at_kill == 13
     again = m2.dispatch(0.0)[0]

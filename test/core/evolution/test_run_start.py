@@ -67,3 +67,38 @@ def test_bad_requests_are_manager_errors(tmp_path):
         open_run(_request(tmp_path, optimizer='nope'), load_schema())
     with pytest.raises(ManagerError, match='cannot seed'):
         open_run(_request(tmp_path, seed_from=str(tmp_path / 'missing.yaml')), load_schema())
+
+
+def _run_with_one_row(tmp_path):
+    schema = load_schema()
+    run = open_run(_request(tmp_path), schema)
+    a = run.manager.dispatch(0.0)[0]
+    run.files.append_history(run.manager.on_report('', Report(a.gait_id, 3.0, True), wall=0.0).row)
+    run.files.write_checkpoint(run.manager)
+    return schema, run.files
+
+
+@pytest.mark.parametrize('text, reason', [
+    ('{}', 'not a checkpoint of this package'),
+    ('[1, 2]', 'not a checkpoint of this package'),
+    ('{"manager": {}, "optimizer": {}, "history_bytes": 0}', 'history_bytes must be'),
+    ('{"manager": {}, "optimizer": {}, "history_bytes": "12"}', 'history_bytes must be'),
+    ('not json', 'cannot read the checkpoint'),
+    ('DAMAGE', 'damaged checkpoint'),
+])
+def test_a_damaged_checkpoint_is_refused_and_the_history_kept(tmp_path, text, reason):
+    """A checkpoint that is not one (``{}``, a list, a bad history length, not JSON) or one
+    whose parts are damaged (the manager's settings gone) is refused with a one-line reason
+    before anything is changed: history.csv keeps its bytes."""
+    import json
+    schema, files = _run_with_one_row(tmp_path)
+    before = files.history_path.read_bytes()
+    if text == 'DAMAGE':
+        data = json.loads(files.checkpoint_path.read_text())
+        del data['manager']['settings']
+        text = json.dumps(data)
+    files.checkpoint_path.write_text(text)
+    with pytest.raises(ManagerError, match=reason) as err:
+        open_run(RunRequest(out_dir=str(tmp_path / 'run'), resume=True), schema)
+    assert '\n' not in str(err.value)
+    assert files.history_path.read_bytes() == before and len(files.read_history()) == 1
