@@ -497,8 +497,27 @@ def sensor_batch_truth_twist(msg: MessageLike) -> np.ndarray:
     return _batch_rows(msg, 'truth_twist', 3).astype(float)
 
 
+#: m/s and rad/s: no walking engine requests or executes anything near it (an Aibo walks below
+#: 0.5 m/s and turns below 4 rad/s); a step phase carrying more is a bad message, which would
+#: otherwise carry the odometry's dead reckoning off to infinity
+MAX_MOTION = 10.0
+
+
+def _check_phase_values(topic: str, phase: Any, motion: Any) -> None:
+    """InputMessageError unless every phase is in [0, 1] and every requested or executed
+    motion component finite with magnitude at most MAX_MOTION."""
+    ph = np.asarray(phase, dtype=float)
+    if not np.all((ph >= 0.0) & (ph <= 1.0)):
+        raise InputMessageError(f'{topic}: phase must be in [0, 1], got {ph.tolist()}')
+    mv = np.asarray(motion, dtype=float)
+    if not np.all(np.abs(mv) <= MAX_MOTION):   # False for NaN too
+        raise InputMessageError(f'{topic}: requested/executed motion must be finite and at most '
+                                f'{MAX_MOTION:g} in magnitude, got {mv.tolist()}')
+
+
 def step_phase_batch_to_samples(msg: MessageLike) -> list[PhaseSample]:
-    """A StepPhaseBatch as one core PhaseSample per frame (the per-frame StepPhase's values)."""
+    """A StepPhaseBatch as one core PhaseSample per frame (the per-frame StepPhase's values);
+    InputMessageError for arrays that do not fit, bad stamps, phases or motions."""
     stamps = batch_stamps(msg)
     check_batch_stamps(batch_stamps_ns(msg), 'step_phase_batch')
     n = len(stamps)
@@ -506,6 +525,7 @@ def step_phase_batch_to_samples(msg: MessageLike) -> list[PhaseSample]:
             == n and len(msg.requested) == len(msg.executed) == 3 * n):
         raise InputMessageError(f'step_phase_batch: arrays do not fit {n} frames')
     r, e = msg.requested, msg.executed
+    _check_phase_values('step_phase_batch', msg.phase, [*r, *e])
     return [PhaseSample(stamp=stamps[k], gait_id=msg.gait_ids[k],
                         step_index=int(msg.step_index[k]), phase=float(msg.phase[k]),
                         step_start=bool(msg.step_start[k]),
@@ -589,11 +609,14 @@ def foot_contacts_to_bools(msg: MessageLike, legs: Sequence[str]) -> tuple[bool,
 
 
 def step_phase_to_sample(msg: MessageLike) -> PhaseSample:
-    """An aibo_gait_ros/StepPhase as a core.odometry.PhaseSample (stamp = header.stamp)."""
+    """An aibo_gait_ros/StepPhase as a core.odometry.PhaseSample (stamp = header.stamp);
+    InputMessageError for a phase outside [0, 1] or a non-finite or huge motion."""
+    requested, executed = twist_to_array(msg.requested), twist_to_array(msg.executed)
+    _check_phase_values('step_phase', [msg.phase], [*requested, *executed])
     return PhaseSample(stamp=stamp_to_float(msg.header.stamp), gait_id=msg.gait_id,
                        step_index=int(msg.step_index), phase=float(msg.phase),
-                       step_start=bool(msg.step_start), requested=twist_to_array(msg.requested),
-                       executed=twist_to_array(msg.executed))
+                       step_start=bool(msg.step_start), requested=requested,
+                       executed=executed)
 
 
 def step_result_to_msg(step: StepResult) -> StepOdometry:

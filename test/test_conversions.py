@@ -42,3 +42,39 @@ def test_time_and_twist_conversions():
     assert stamp_to_float(float_to_stamp(12.008)) == pytest.approx(12.008, abs=1e-9)
     assert float_to_stamp(1.5).nanosec == 500_000_000
     assert list(twist_to_array(array_to_twist([0.3, -0.1, 0.2]))) == [0.3, -0.1, 0.2]
+
+
+@pytest.mark.parametrize('field, value, reason', [
+    ('executed', (1e300, 0.0, 0.0), 'motion must be finite'),
+    ('requested', (0.0, math.nan, 0.0), 'motion must be finite'),
+    ('executed', (0.0, 0.0, -math.inf), 'motion must be finite'),
+    ('phase', 1.5, r'phase must be in \[0, 1\]'),
+    ('phase', math.nan, r'phase must be in \[0, 1\]'),
+])
+def test_step_phases_with_impossible_values_are_refused(field, value, reason):
+    """A step phase (per frame or in a batch) whose phase is outside [0, 1] or whose motion is
+    NaN, infinite or beyond MAX_MOTION (10 m/s or rad/s) is an InputMessageError: a finite
+    but huge executed motion would carry the odometry's pose off to infinity for good."""
+    from aibo_gait_ros.conversions import (MAX_MOTION, InputMessageError,
+                                           step_phase_batch_to_samples, step_phase_to_sample)
+    from aibo_gait_ros.msg import StepPhase, StepPhaseBatch
+    ok = StepPhase(gait_id='g', phase=0.5, requested=array_to_twist([0.3, 0.0, 0.1]),
+                   executed=array_to_twist([0.3, 0.0, MAX_MOTION]))
+    assert step_phase_to_sample(ok).executed[2] == MAX_MOTION          # the bound itself is fine
+    bad = StepPhase(gait_id='g', phase=0.5, requested=ok.requested, executed=ok.executed)
+    setattr(bad, field, value if field == 'phase' else array_to_twist(list(value)))
+    with pytest.raises(InputMessageError, match=reason):
+        step_phase_to_sample(bad)
+    stamps = [float_to_stamp(1.0), float_to_stamp(1.008)]
+    batch = StepPhaseBatch(stamps=stamps, gait_ids=['g', 'g'], step_index=[0, 0],
+                           phase=[0.5, 0.6], step_start=[False, False],
+                           requested=[0.3, 0.0, 0.1] * 2, executed=[0.3, 0.0, 0.1] * 2)
+    assert len(step_phase_batch_to_samples(batch)) == 2
+    if field == 'phase':
+        batch.phase = [0.5, value]
+    else:
+        arr = list(getattr(batch, field))
+        arr[3:6] = value
+        setattr(batch, field, arr)
+    with pytest.raises(InputMessageError, match=reason):
+        step_phase_batch_to_samples(batch)

@@ -188,7 +188,11 @@ class FitnessAssessorNode(Node):
     # -- callbacks -----------------------------------------------------------------------------
 
     def _on_phase(self, msg: StepPhase) -> None:
-        sample = step_phase_to_sample(msg)
+        try:
+            sample = step_phase_to_sample(msg)
+        except InputMessageError as exc:
+            self._warnings.warn(f'skipped a step_phase: {exc}')
+            return
         self._check_gap(sample.stamp)
         self._report(self._assessor.on_phase(sample))
 

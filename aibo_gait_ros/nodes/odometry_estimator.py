@@ -286,7 +286,12 @@ class OdometryEstimatorNode(Node):
         self._publish(self._estimator.add_contacts(stamp, cl, cr))
 
     def _on_phase(self, msg: StepPhase) -> None:
-        self._publish(self._estimator.add_phase(step_phase_to_sample(msg)))
+        try:
+            sample = step_phase_to_sample(msg)
+        except InputMessageError as exc:
+            self._warnings.warn(f'skipped a step_phase: {exc}')
+            return
+        self._publish(self._estimator.add_phase(sample))
 
     def _on_batch(self, msg: SensorBatch) -> None:
         """A sensor batch: the hind feet of all its frames in one pass of the kinematics."""
