@@ -49,6 +49,8 @@ class NodeSpec:
     namespace: str = ''
     parameters: dict[str, Any] = field(default_factory=dict)
     remappings: tuple[tuple[str, str], ...] = ()
+    #: parameters a restarted process gets instead (the evolution manager: resume its run)
+    restart_parameters: dict[str, Any] = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -57,9 +59,11 @@ class NodeSpec:
     def params_file_name(self) -> str:
         return self.label.replace('/', '__') + '.yaml'
 
-    def params_yaml(self) -> str:
-        """A ROS 2 parameter file for this node (``/**:`` applies to the node it is given to)."""
-        return yaml.safe_dump({'/**': {'ros__parameters': self.parameters}}, sort_keys=True)
+    def params_yaml(self, *, restart: bool = False) -> str:
+        """A ROS 2 parameter file for this node (``/**:`` applies to the node it is given to);
+        ``restart``: with ``restart_parameters`` over ``parameters``."""
+        params = {**self.parameters, **self.restart_parameters} if restart else self.parameters
+        return yaml.safe_dump({'/**': {'ros__parameters': params}}, sort_keys=True)
 
     def ros_args(self, params_file: Path) -> list[str]:
         """Arguments after ``--ros-args`` to start it as ``ros2 run`` would."""
@@ -147,7 +151,8 @@ def build_graph(opts: LearnOptions, *, monitor: bool = False) -> list[NodeSpec]:
         'robots': robot_namespaces(opts.robots), 'out_dir': str(Path(opts.out_dir).resolve()),
         'resume': opts.resume, 'max_evaluations': opts.max_evaluations,
         'run_id': f'learn-s{opts.seed}', 'handoff_delay': opts.handoff_delay,
-    }))
+    # a restarted manager finds the checkpoint its predecessor wrote and continues that run
+    }, restart_parameters={'resume': True}))
     return specs
 
 

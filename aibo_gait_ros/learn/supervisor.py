@@ -2,8 +2,12 @@
 
 Each node runs as ``<prefix>/lib/aibo_gait_ros/<executable> --ros-args ...`` — exactly what
 ``ros2 run`` would start — with its own log file. A node that exits while the graph runs is
-restarted (with a back-off, at most ``max_restarts`` times); ``stop()`` sends SIGINT (a clean
-rclpy shutdown, the manager's checkpoint kept), then SIGTERM, then SIGKILL.
+restarted after a back-off (0.2 s times its restarts, at most 2 s; :meth:`Supervisor.poll` never
+sleeps), with its spec's ``restart_parameters`` (the evolution manager resumes its run), at most
+``max_restarts`` times in a row: a node that had run for ``STABLE_SECONDS`` before it died
+starts a new count. Exit code 2 is a node's configuration error (its one-line reason is the
+last line of its log): it is not retried, it ends the run with that reason. ``stop()`` sends
+SIGINT (a clean rclpy shutdown, the manager's checkpoint kept), then SIGTERM, then SIGKILL.
 """
 from __future__ import annotations
 
@@ -46,15 +50,35 @@ def executable_path(name: str) -> Path:
                           f'{", ".join(prefixes + [sys.prefix])}: is the package installed?')
 
 
+#: s a node must have run before it died for its restarts to count from zero again
+STABLE_SECONDS = 60.0
+#: a node's exit code for a configuration error (nodes.common.run_node): not retried
+CONFIG_ERROR = 2
+
+
 @dataclass
 class Managed:
     spec: NodeSpec
     cmd: list[str]
     log_path: Path
+    restart_cmd: list[str] | None = None   # with the spec's restart_parameters
     proc: subprocess.Popen | None = None
     restarts: int = 0
     started_at: float = 0.0
+    restart_at: float | None = None        # monotonic time of the restart due
     log: object = field(default=None, repr=False)
+
+
+def last_line(path: Path, limit: int = 8192) -> str:
+    """The last non-empty line of a log file (a node's one-line reason), '' if none."""
+    try:
+        with open(path, 'rb') as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - limit))
+            lines = f.read().decode('utf-8', 'replace').splitlines()
+    except OSError:
+        return ''
+    return next((ln.strip() for ln in reversed(lines) if ln.strip()), '')
 
 
 class Supervisor:
@@ -75,18 +99,26 @@ class Supervisor:
         for spec in specs:
             pf = params_dir / spec.params_file_name()
             pf.write_text(spec.params_yaml())
-            cmd = [str(executable_path(spec.executable)), '--ros-args', *spec.ros_args(pf)]
+            exe = str(executable_path(spec.executable))
+            cmd = [exe, '--ros-args', *spec.ros_args(pf)]
+            restart_cmd = None
+            if spec.restart_parameters:
+                rf = params_dir / (spec.params_file_name()[:-5] + '.restart.yaml')
+                rf.write_text(spec.params_yaml(restart=True))
+                restart_cmd = [exe, '--ros-args', *spec.ros_args(rf)]
             log = logs_dir / (spec.params_file_name()[:-5] + '.log')
-            self.nodes.append(Managed(spec, cmd, log))
+            self.nodes.append(Managed(spec, cmd, log, restart_cmd))
         self.stopping = False
 
-    def _spawn(self, m: Managed) -> None:
+    def _spawn(self, m: Managed, *, restart: bool = False) -> None:
         if m.log is not None:
             m.log.close()
+        cmd = m.restart_cmd if restart and m.restart_cmd else m.cmd
         m.log = open(m.log_path, 'a')
-        m.log.write(f'--- start {time.strftime("%H:%M:%S")}: {" ".join(m.cmd)}\n')
+        m.log.write(f'--- start {time.strftime("%H:%M:%S")}: {" ".join(cmd)}\n')
         m.log.flush()
-        m.proc = subprocess.Popen(m.cmd, stdout=m.log, stderr=subprocess.STDOUT,
+        m.restart_at = None
+        m.proc = subprocess.Popen(cmd, stdout=m.log, stderr=subprocess.STDOUT,
                                   stdin=subprocess.DEVNULL, env=self.env,
                                   start_new_session=True, preexec_fn=_die_with_parent)
         m.started_at = time.monotonic()
@@ -102,21 +134,33 @@ class Supervisor:
         raise KeyError(f'{namespace}/{executable}')
 
     def poll(self) -> None:
-        """Restart every node that has exited (call this regularly while the graph runs)."""
+        """Restart every node that has exited, once its back-off has passed (call this
+        regularly while the graph runs); SupervisorError for a configuration error or a node
+        that keeps dying."""
         if self.stopping:
             return
+        now = time.monotonic()
         for m in self.nodes:
+            if m.restart_at is not None:
+                if now >= m.restart_at:
+                    self._spawn(m, restart=True)
+                continue
             if m.proc is None or m.proc.poll() is None:
                 continue
             code = m.proc.returncode
+            if code == CONFIG_ERROR:
+                reason = last_line(m.log_path) or f'see {m.log_path}'
+                raise SupervisorError(f'{m.spec.label} stopped on a configuration error: '
+                                      f'{reason}')
+            if now - m.started_at >= STABLE_SECONDS:
+                m.restarts = 0                  # it had been running well: a fresh count
             if m.restarts >= self.max_restarts:
                 raise SupervisorError(f'{m.spec.label} exited with code {code} '
                                       f'{m.restarts + 1} times; see {m.log_path}')
             m.restarts += 1
             self.on_event(f'{m.spec.label} exited with code {code}; restarting '
                           f'({m.restarts}/{self.max_restarts})')
-            time.sleep(min(2.0, 0.2 * m.restarts))
-            self._spawn(m)
+            m.restart_at = now + min(2.0, 0.2 * m.restarts)
 
     def stop(self, timeout: float = 10.0) -> None:
         """SIGINT to all (manager first, so its checkpoint is the last word), then escalate."""

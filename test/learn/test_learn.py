@@ -180,11 +180,12 @@ def _node_pid(params_file: Path) -> int | None:
     return None
 
 
-@pytest.mark.parametrize('node', ['odometry_estimator', 'fitness_assessor'])
+@pytest.mark.parametrize('node', ['odometry_estimator', 'fitness_assessor', 'evolution_manager'])
 def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     """kill -9 of a node mid-run: the supervisor restarts it, the run ends with every
-    evaluation told. The fitness assessor too: the engine holds sim time on its
-    fitness/progress, and walks on after hold_timeout until the new process reports again."""
+    evaluation told exactly once. The fitness assessor too: the engine holds sim time on its
+    fitness/progress, and walks on after hold_timeout until the new process reports again.
+    The evolution manager is restarted with resume:=true and continues its own checkpoint."""
     out = tmp_path / 'kill'
     p = learn(out, '--max-evaluations', '4', '--population-size', '4', '--no-final',
               domain_id=domain_id, wait=False)
@@ -194,9 +195,27 @@ def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     os.kill(pid, signal.SIGKILL)
     text, _ = p.communicate(timeout=300)
     assert p.returncode == 0, text[-3000:]
-    assert len(told(history(out))) == 4
+    keys = [r['key'] for r in told(history(out))]
+    assert len(keys) == 4 and len(set(keys)) == 4, keys
     log = (out / 'supervisor.log').read_text()
     assert f'{node} exited with code -9; restarting' in log
+
+
+def test_a_configuration_error_ends_the_run_with_the_nodes_reason(tmp_path, domain_id):
+    """A start gait with a NaN: the first node that loads it exits 2 with a one-line reason;
+    the supervisor does not retry it (a retry cannot help) and the CLI ends with that reason
+    at once instead of after six restarts."""
+    bad = tmp_path / 'bad_gait.yaml'
+    text = (Path(__file__).parents[2] / 'config' / 'gaits' / 'ers7_initial.yaml').read_text()
+    bad.write_text(text.replace('  step_size:', '  step_size: .nan  #', 1))
+    out = tmp_path / 'bad'
+    r = learn(out, '--max-evaluations', '2', '--no-final', '--initial-gait', str(bad),
+              domain_id=domain_id, timeout=120.0)
+    assert r.returncode == 1, (r.stdout + r.stderr)[-3000:]
+    last = r.stderr.strip().splitlines()[-1]
+    assert 'stopped on a configuration error' in last and "'step_size' is not finite" in last
+    log = out / 'supervisor.log'                        # written on a restart
+    assert 'restarting' not in r.stdout and not (log.exists() and 'restarting' in log.read_text())
 
 
 def test_two_robots_under_one_manager(tmp_path, domain_id):
