@@ -36,8 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.core.trial.walk import evaluate_gait
     gait = load_gait(args.gait or default_gait(args.robot))
-    if not args.seconds > 0:
-        print('aibo-gait evaluate: --seconds must be > 0', file=sys.stderr)
+    if not 0 < args.seconds <= 3600:
+        print(f'aibo-gait evaluate: --seconds must be in (0, 3600], got {args.seconds:g}',
+              file=sys.stderr)
         return 2
     scenario = make_scenario(args.scenario, robot=args.robot,
                              request=tuple(args.request) if args.request else None)

@@ -27,6 +27,7 @@ from typing import Collection
 from aibo_gait_ros.core.evolution.run_files import read_history, told, write_atomic
 from aibo_gait_ros.core.paths import default_gait
 from aibo_gait_ros.core.requests import make_scenario
+from aibo_gait_ros.core.errors import AiboGaitError
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.core.trial.walk import evaluate_gait
 from aibo_gait_ros.learn.graph import build_graph, graph_part, robot_namespaces
@@ -147,9 +148,20 @@ def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
     holding ``learn.json``): the whole graph or the manager part to the budget, then the final
     re-walk and the report; a robots part until the manager reports the budget reached. The
     exit code of ``aibo-gait learn``; ``picked`` as for :func:`dds_line`."""
+    if opts.initial_gait:                # checked before any node starts, not by six crashes
+        try:
+            load_gait(opts.initial_gait)
+        except AiboGaitError as exc:
+            print(f'aibo-gait learn: --initial-gait: {exc}', file=sys.stderr)
+            return 2
     out = Path(opts.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / OPTIONS_FILE, json.dumps(dataclasses.asdict(opts), indent=2) + '\n')
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / OPTIONS_FILE, json.dumps(dataclasses.asdict(opts), indent=2) + '\n')
+    except OSError as exc:
+        print(f'aibo-gait learn: cannot write the results folder {out}: {exc.strerror or exc}',
+              file=sys.stderr)
+        return 2
     specs = graph_part(build_graph(opts, monitor=True), opts)
     events: list[str] = []
 

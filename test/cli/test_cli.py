@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 AIBO_GAIT = Path(sys.prefix) / 'bin' / 'aibo-gait'
@@ -159,3 +160,19 @@ def test_calibrate_odometry_from_measured_walks(tmp_path):
     assert r.returncode == 2 and not (tmp_path / 'x.yaml').exists()
     assert r.stderr.strip().splitlines()[-1] == (
         'aibo-gait calibrate-odometry: calibration needs at least 3 walks, got 2')
+
+
+@pytest.mark.parametrize('args, reason', [
+    (['learn', '--out-dir', '/proc/no/such/folder'],
+     'aibo-gait learn: cannot write the results folder /proc/no/such/folder: '),
+    (['learn', '--initial-gait', '/no/such/gait.yaml'],
+     'aibo-gait learn: --initial-gait: /no/such/gait.yaml: cannot read gait file'),
+    (['evaluate', '--seconds', 'inf'], 'aibo-gait evaluate: --seconds must be in (0, 3600]'),
+])
+def test_bad_options_are_one_line_errors_before_anything_starts(args, reason):
+    """A results folder that cannot be made, a start gait that cannot be read, an infinite
+    walk: each is one line on stderr and a non-zero exit, no traceback, no node started."""
+    r = run(*args)
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(reason), r.stderr[-2000:]

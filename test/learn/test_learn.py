@@ -82,7 +82,8 @@ def test_short_run_writes_results_folder(reference):
     for name in ('best_gait.yaml', 'checkpoint.json', 'learn.json', 'summary.json', 'report.md',
                  'fitness.png', 'trajectories.png', 'odometry.png', 'ground_truth.csv'):
         assert (out / name).is_file(), name
-    assert len(list((out / 'params').glob('*.yaml'))) == 6
+    files = sorted(p.name for p in (out / 'params').glob('*.yaml'))
+    assert len(files) == 7 and 'evolution_manager.restart.yaml' in files   # 6 nodes + restart
     from aibo_gait_ros.core.schema import load_gait
     load_gait(out / 'best_gait.yaml')                  # loadable by the engine as is
     assert 'eval 4/4' in stdout
@@ -201,21 +202,19 @@ def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     assert f'{node} exited with code -9; restarting' in log
 
 
-def test_a_configuration_error_ends_the_run_with_the_nodes_reason(tmp_path, domain_id):
-    """A start gait with a NaN: the first node that loads it exits 2 with a one-line reason;
-    the supervisor does not retry it (a retry cannot help) and the CLI ends with that reason
-    at once instead of after six restarts."""
+def test_a_bad_start_gait_is_refused_before_any_node_starts(tmp_path, domain_id):
+    """A start gait with a NaN: aibo-gait learn refuses it with one line and exit 2 before it
+    starts a node (it used to be found by six crashing nodes, the reason in a node log)."""
     bad = tmp_path / 'bad_gait.yaml'
     text = (Path(__file__).parents[2] / 'config' / 'gaits' / 'ers7_initial.yaml').read_text()
     bad.write_text(text.replace('  step_size:', '  step_size: .nan  #', 1))
     out = tmp_path / 'bad'
     r = learn(out, '--max-evaluations', '2', '--no-final', '--initial-gait', str(bad),
               domain_id=domain_id, timeout=120.0)
-    assert r.returncode == 1, (r.stdout + r.stderr)[-3000:]
-    last = r.stderr.strip().splitlines()[-1]
-    assert 'stopped on a configuration error' in last and "'step_size' is not finite" in last
-    log = out / 'supervisor.log'                        # written on a restart
-    assert 'restarting' not in r.stdout and not (log.exists() and 'restarting' in log.read_text())
+    assert r.returncode == 2, (r.stdout + r.stderr)[-3000:]
+    assert r.stderr.strip().splitlines() == [
+        f"aibo-gait learn: --initial-gait: {bad}: parameter 'step_size' is not finite (nan)"]
+    assert not (out / 'logs').exists()
 
 
 def test_two_robots_under_one_manager(tmp_path, domain_id):
