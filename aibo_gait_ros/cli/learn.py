@@ -15,6 +15,7 @@ budget reached.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -29,6 +30,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="continue the run in DIR from its checkpoint, with the options it was "
                         'started with (--max-evaluations may raise the budget, --part change '
                         'the part)')
+
+
+#: the options --resume may change (the budget, the part); the others are the run's own
+RESUME_MAY_CHANGE = ('max_evaluations', 'part', 'out_dir', 'resume')
+
+
+def refuse_changed_options(args: argparse.Namespace, saved: dict, path: Path) -> None:
+    """AiboGaitError naming the first option given with --resume that differs from the
+    run's own (a resumed run keeps its optimizer, seed, population, ...)."""
+    for f in dataclasses.fields(LearnOptions):
+        if f.name in RESUME_MAY_CHANGE or not hasattr(args, f.name) or f.name not in saved:
+            continue
+        given = getattr(args, f.name)
+        if given != f.default and given != saved[f.name]:
+            flag = '--' + f.name.replace('_', '-')
+            raise AiboGaitError(f'--resume continues the run in {path.parent} with its own '
+                                f'options: {flag} {given} differs from its {saved[f.name]!r} '
+                                f'(start a new run for other options)')
 
 
 def options(args: argparse.Namespace) -> LearnOptions:
@@ -47,6 +66,7 @@ def options(args: argparse.Namespace) -> LearnOptions:
             if not isinstance(data, dict):
                 raise AiboGaitError(f'{saved}: not a JSON object')
             override = {'resume': True, 'out_dir': str(out)}
+            refuse_changed_options(args, data, saved)
             if args.max_evaluations != LearnOptions.max_evaluations:
                 override['max_evaluations'] = args.max_evaluations
             if args.part != LearnOptions.part:

@@ -15,6 +15,7 @@ when the manager's status reports the budget reached.
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
 import os
@@ -36,6 +37,8 @@ from aibo_gait_ros.learn.options import OPTIONS_FILE, LearnOptions
 from aibo_gait_ros.learn.report import write_report
 from aibo_gait_ros.learn.supervisor import Supervisor, SupervisorError
 
+#: held (flock) by aibo-gait learn in its results folder: one run per folder at a time
+LOCK_FILE = 'learn.lock'
 #: s without a publisher of evolution/status after which a robots part takes the manager for
 #: gone (its supervisor restarts a manager that died within a few seconds)
 MANAGER_GONE = 10.0
@@ -147,7 +150,8 @@ def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
     """Run this machine's part of the learn graph for ``opts`` (its ``out_dir`` made and
     holding ``learn.json``): the whole graph or the manager part to the budget, then the final
     re-walk and the report; a robots part until the manager reports the budget reached. The
-    exit code of ``aibo-gait learn``; ``picked`` as for :func:`dds_line`."""
+    exit code of ``aibo-gait learn``; ``picked`` as for :func:`dds_line`. The folder is
+    locked (LOCK_FILE) while it runs: a second learn in it is refused."""
     if opts.initial_gait:                # checked before any node starts, not by six crashes
         try:
             load_gait(opts.initial_gait)
@@ -157,11 +161,41 @@ def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
     out = Path(opts.out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
+        lock = lock_folder(out)
+        if lock is None:
+            print(f'aibo-gait learn: {out} is in use by another aibo-gait learn '
+                  f'(pid {(out / LOCK_FILE).read_text().strip() or "?"}); one run per folder',
+                  file=sys.stderr)
+            return 2
         write_atomic(out / OPTIONS_FILE, json.dumps(dataclasses.asdict(opts), indent=2) + '\n')
     except OSError as exc:
         print(f'aibo-gait learn: cannot write the results folder {out}: {exc.strerror or exc}',
               file=sys.stderr)
         return 2
+    try:
+        return _learn(opts, out, picked)
+    finally:
+        lock.close()
+
+
+def lock_folder(out: Path):
+    """An exclusive lock on ``out``'s LOCK_FILE (holding this process's pid) for as long as
+    the returned file stays open, or None if another process holds it. The kernel drops the
+    lock when its holder dies, even by kill -9."""
+    f = open(out / LOCK_FILE, 'a+')
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        return None
+    f.seek(0)
+    f.truncate()
+    f.write(f'{os.getpid()}\n')
+    f.flush()
+    return f
+
+
+def _learn(opts: LearnOptions, out: Path, picked: Collection[str]) -> int:
     specs = graph_part(build_graph(opts, monitor=True), opts)
     events: list[str] = []
 

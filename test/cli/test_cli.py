@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -176,3 +177,47 @@ def test_bad_options_are_one_line_errors_before_anything_starts(args, reason):
     assert r.returncode != 0
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(reason), r.stderr[-2000:]
+
+
+def _saved_run(out: Path, **options) -> None:
+    import dataclasses
+
+    from aibo_gait_ros.learn.options import OPTIONS_FILE, LearnOptions
+    out.mkdir(parents=True)
+    opts = LearnOptions(out_dir=str(out), **options)
+    (out / OPTIONS_FILE).write_text(json.dumps(dataclasses.asdict(opts)))
+
+
+def test_resume_refuses_options_that_differ_from_the_runs_own(tmp_path):
+    """--resume DIR --seed 3 of a run started with seed 0: refused with one line naming the
+    option, instead of silently continuing with seed 0."""
+    out = tmp_path / 'run'
+    _saved_run(out, seed=0, optimizer='paper')
+    r = run('learn', '--resume', str(out), '--seed', '3')
+    assert r.returncode != 0
+    assert r.stderr.strip().splitlines() == [
+        f'aibo-gait learn: --resume continues the run in {out} with its own options: --seed 3 '
+        f'differs from its 0 (start a new run for other options)']
+
+
+def test_a_folder_in_use_by_another_learn_is_refused(tmp_path):
+    """While one aibo-gait learn holds a results folder's lock (here this test, through the
+    same lock_folder), a second learn there is refused with one line and exit 2, before it
+    writes anything; once the lock is released the folder is free again."""
+    from aibo_gait_ros.learn.run import LOCK_FILE, lock_folder
+    out = tmp_path / 'run'
+    _saved_run(out)
+    before = (out / 'learn.json').read_text()
+    held = lock_folder(out)
+    try:
+        r = run('learn', '--resume', str(out))
+        assert r.returncode == 2
+        assert r.stderr.strip().splitlines() == [
+            f'aibo-gait learn: {out} is in use by another aibo-gait learn (pid {os.getpid()}); '
+            f'one run per folder']
+        assert (out / 'learn.json').read_text() == before
+    finally:
+        held.close()
+    again = lock_folder(out)
+    assert again is not None and (out / LOCK_FILE).read_text().strip() == str(os.getpid())
+    again.close()
