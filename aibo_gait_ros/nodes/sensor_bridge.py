@@ -50,6 +50,10 @@ PARAMETERS = (
           'accelerated mode: after a back-switch edge, s on the steady clock to hold sim time '
           "until fitness_assessor/pause has answered (so the pause takes effect at the edge's "
           'sim time); 0: no hold', 0.0, 60.0),
+    Param('pause_call_timeout', 2.0,
+          's on the steady clock after which an unanswered fitness_assessor/pause call is given '
+          'up and made again (a call lost to an assessor restart would block every later one)',
+          0.1, 60.0),
     Param('publish_ground_truth', True, 'publish ground_truth/odom (evaluation only)'),
     Param('clock_period', 0.0,
           'accelerated mode: s of sim time between clock messages; 0: every frame (each message '
@@ -166,6 +170,8 @@ class SensorBridge(Node):
         self.pause_client = self.create_client(SetBool, 'fitness_assessor/pause')
         self.pause_queue: deque[bool] = deque()
         self.pause_future = None
+        self.pause_called_at = 0.0                # steady time of the call in flight
+        self.pause_call_timeout = float(v['pause_call_timeout'])
         self.switch = EdgeDetector()
 
         self.offset = 0.0                    # s added to the backend's stamps (restart)
@@ -405,9 +411,17 @@ class SensorBridge(Node):
     # -- pause service ---------------------------------------------------------------------
 
     def _service_pause_queue(self) -> None:
-        if self.pause_future is not None:
-            if not self.pause_future.done():
+        if self.pause_future is not None and not self.pause_future.done():
+            now = self.steady.now().nanoseconds * 1e-9
+            if now - self.pause_called_at < self.pause_call_timeout:
                 return
+            self.get_logger().warning(
+                f'fitness_assessor/pause({self.pause_queue[0]}) not answered in '
+                f'{self.pause_call_timeout:g} s; calling again')
+            lost, self.pause_future = self.pause_future, None
+            self.pause_client.remove_pending_request(lost)
+            lost.cancel()                     # its done callback finds no call in flight
+        if self.pause_future is not None:
             value = self.pause_queue[0]
             exc = self.pause_future.exception()
             self.pause_future = None
@@ -429,6 +443,7 @@ class SensorBridge(Node):
             return
         value = self.pause_queue[0]
         self.get_logger().info(f'calling fitness_assessor/pause({value})')
+        self.pause_called_at = self.steady.now().nanoseconds * 1e-9
         self.pause_future = self.pause_client.call_async(SetBool.Request(data=value))
         self.pause_future.add_done_callback(lambda _f: self._service_pause_queue())
 

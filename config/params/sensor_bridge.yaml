@@ -11,6 +11,7 @@
     lockstep_timeout: 0.25
     seed: 0
     pause_wait: 1.0
+    pause_call_timeout: 2.0
     publish_ground_truth: true
     clock_period: 0.0
     back_switch_period: 0.0

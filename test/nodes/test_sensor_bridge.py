@@ -174,6 +174,41 @@ def test_field_end_presses_switch_and_calls_pause(ros, start_node, settings):
     assert turned > math.radians(150), math.degrees(turned)
 
 
+def test_an_unanswered_pause_call_is_made_again(ros, start_node):
+    """The assessor takes the first fitness_assessor/pause call and dies before it answers (a
+    service that never responds, then gone); a new assessor comes up. After
+    pause_call_timeout (0.5 s here) the bridge gives the lost call up and calls again: the new
+    assessor gets the press, then the release, instead of the bridge waiting for good."""
+    from rclpy.task import Future
+    bridge = start_node('sensor_bridge', ros_args=[
+        '-p', 'start_pose:=[1.55, 0.0, 0.0]', '-p', 'seed:=3', '-p', 'pause_call_timeout:=0.5'])
+    start_node('walking_engine')
+    lost: list[bool] = []
+    calls: list[bool] = []
+    never = Future()
+
+    async def dying(req, resp):
+        lost.append(req.data)
+        await never                             # taken, never answered
+        return resp
+
+    def answer(req, resp):
+        calls.append(req.data)
+        resp.success = True
+        return resp
+
+    old = ros.node('dying_assessor')
+    srv = old.create_service(SetBool, 'fitness_assessor/pause', dying)
+    start_node('motion_requester', ros_args=['-p', 'use_sim_time:=true'])
+    assert ros.spin_until(lambda: lost, 90.0), bridge.output()[-3000:]
+    old.destroy_service(srv)                    # the assessor is gone, a new one comes up
+    ros.node('restarted_assessor').create_service(SetBool, 'fitness_assessor/pause', answer)
+    assert ros.spin_until(lambda: calls[-2:] == [True, False], 60.0), (lost, calls)
+    assert lost == [True] and calls[0] is True  # the lost press made again
+    assert 'fitness_assessor/pause(True) not answered in 0.5 s; calling again' in bridge.output()
+    assert ros.spin_until(lambda: 'fitness_assessor/pause(False) done' in bridge.output(), 10.0)
+
+
 def test_realtime_mode_streams_at_wall_clock_without_commands(ros, start_node):
     """clock_mode realtime: frames keep coming without any command (a real robot's stream),
     stamped with the node clock, and no `clock` is published."""
