@@ -21,12 +21,14 @@ def test_readme_is_at_most_12_kb_and_its_links_resolve():
 
 
 def test_no_development_history_in_the_product():
-    """What `grep -rniE 'session [0-9]|issue [0-9]'` and placeholders would find: nothing, in
-    code, tests, docs, launch files, configuration and the README."""
-    pattern = re.compile(r'session [0-9]|issue [0-9]|not yet built', re.IGNORECASE)
+    """What the house grep for development history (a session or an issue followed by its
+    number) and placeholders would find: nothing, in code, tests, docs, launch files,
+    configuration and the README. The pattern's character classes keep this file out of its
+    own matches."""
+    pattern = re.compile(r'sessio[n] [0-9]|issu[e] [0-9]|not ye[t] built', re.IGNORECASE)
     files = [SOURCE / 'README.md'] + [p for d in PRODUCT for p in (SOURCE / d).rglob('*')
                                       if p.is_file() and p.suffix in ('.py', '.md', '.yaml')]
     hits = [f'{p.relative_to(SOURCE)}:{n}' for p in files
             for n, line in enumerate(p.read_text(errors='replace').splitlines(), 1)
-            if pattern.search(line) and p.name != 'test_docs.py']
+            if pattern.search(line)]
     assert not hits, hits
