@@ -172,6 +172,21 @@ def test_fitness_from_batches_equals_sample_by_sample(walk):
         _same(a, b)
 
 
+def test_imu_batch_drops_what_sample_by_sample_drops():
+    """Samples in a batch that are not newer than every sample kept before them (a late one
+    after a newer one, a repeat) are dropped as on_imu drops them: stamps 0.1, 0.3, 0.2,
+    0.3, 0.4 keep 0.1, 0.3, 0.4 either way."""
+    cfg = FitnessConfig(fitness_odometry='swing')
+    stamps = [0.1, 0.3, 0.2, 0.3, 0.4]
+    acc = np.tile([0.0, 0.0, 9.81], (len(stamps), 1)) + np.arange(len(stamps))[:, None]
+    one, many = FitnessAssessor(cfg), FitnessAssessor(cfg)
+    for t, a in zip(stamps, acc):
+        one.on_imu(t, a)
+    many.on_imu_many(stamps, acc)
+    assert many._imu_t == one._imu_t == [0.1, 0.3, 0.4]
+    np.testing.assert_array_equal(np.array(many._imu_a), np.array(one._imu_a))
+
+
 def test_ground_truth_from_batches_counts_the_frames_frame_by_frame_counts():
     """TruthSpeed.frames over batches (a gait change, a back-switch press and a release in
     the middle of batches) counts the same frames as frame() and switch() frame by frame;

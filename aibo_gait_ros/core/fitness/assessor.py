@@ -233,8 +233,11 @@ class FitnessAssessor:
         t = [float(x) for x in stamps]
         if acc.shape != (len(t), 3):
             raise FitnessError(f'accelerations must be ({len(t)}, 3), got {acc.shape}')
-        rows = [k for k in range(len(t)) if t[k] > (t[k - 1] if k else self._imu_frontier)
-                and t[k] > self._imu_frontier]
+        rows, newest = [], self._imu_frontier
+        for k, tk in enumerate(t):      # each newer than every sample kept before it
+            if tk > newest:
+                rows.append(k)
+                newest = tk
         if not rows:
             return self._flush()
         self._seen['imu'] = True
