@@ -1,7 +1,7 @@
 """Ground-truth speed per evaluated gait (evaluation only: learning never sees it).
 
-Fed every frame (or a batch of frames) with the robot's true body twist, the active gait id (from ``step_phase``)
-and the back switch. A gait's speed is the mean true twist over the frames in which it was
+Fed every frame (or a batch of frames) with the robot's true body twist, the active gait id
+(from ``step_phase``) and the back switch. A gait's speed is the mean true twist over the frames in which it was
 active, excluding the first ``transition`` s after it took over and ``transition`` s after
 every release of the back switch (the same time the fitness assessor ignores), and the frames
 while the switch is pressed (the robot is in the air).
