@@ -173,3 +173,12 @@ class Warnings:
                 self._last.clear()
             self._last[kind] = now
             self.logger.warning(text)
+
+
+def publish_frames_param(what: str, note: str = '') -> Param:
+    """``publish_frames`` of a node that speaks in batches and also per frame (``what``): the
+    per-frame topics are for other stacks, on by default in realtime mode only."""
+    return Param('publish_frames', None,
+                 f'also publish {what} for other stacks; default: in realtime mode only{note}',
+                 default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
+                 default_text='realtime mode')

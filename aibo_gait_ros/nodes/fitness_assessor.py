@@ -200,8 +200,7 @@ class FitnessAssessorNode(Node):
         try:
             samples = step_phase_batch_to_samples(msg)
         except InputMessageError as exc:
-            self.get_logger().warning(f'skipped a step_phase_batch: {exc}',
-                                      throttle_duration_sec=1.0)
+            self._warnings.warn(f'skipped a step_phase_batch: {exc}')
             return
         self._check_gap(samples[0].stamp)
         self._last_phase = max(self._last_phase, samples[-1].stamp)

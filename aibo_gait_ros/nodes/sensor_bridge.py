@@ -28,8 +28,8 @@ from aibo_gait_ros.core.robot.joints import (JointCommandError, validate_command
                                              validate_commands)
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts, SensorBatch
 from trajectory_msgs.msg import JointTrajectory
-from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, reliable_qos, run_node,
-                                        subscribe_fields)
+from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, publish_frames_param,
+                                        reliable_qos, run_node, subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented, from_fields
 
 PARAMETERS = (
@@ -65,11 +65,8 @@ PARAMETERS = (
           'frames per sensor_batch (OPEN-R delivers four 8 ms frames every 32 ms): a batch '
           'ends early at a back-switch edge and wherever the engine answered fewer frames; '
           '1: every frame on its own', 1, 16),
-    Param('publish_frames', None,
-          'also publish the standard per-frame topics (joint_states, foot_contacts, imu, '
-          'back_switch, ground_truth/odom) for other stacks; default: in realtime mode only',
-          default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
-          default_text='realtime mode'),
+    publish_frames_param('the standard per-frame topics (joint_states, foot_contacts, imu, '
+                         'back_switch, ground_truth/odom)'),
     Param('reset_on_first_command', True,
           'restart the robot standing in the first commanded pose, so the gait starts from its '
           'own posture'),
@@ -238,7 +235,7 @@ class SensorBridge(Node):
         self.edge_pub.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=edge))
         self.pause_queue.append(edge)
         if self.mode == 'accelerated' and self.pause_wait > 0 and self.block_since is None:
-            self.block_since = self.steady.now().nanoseconds * 1e-9
+            self.block_since = self._now()
         self._service_pause_queue()
         return True
 
@@ -251,7 +248,7 @@ class SensorBridge(Node):
         self.pending = []
         self.batch_pub.publish(self.batch_msgs.serialize(frames, stamps))
         if self.mode != 'accelerated':
-            self.latency.sent(time_to_ns(stamps[-1]), self.steady.now().nanoseconds * 1e-9)
+            self.latency.sent(time_to_ns(stamps[-1]), self._now())
 
     def _step(self, command) -> SensorFrame:
         """One 8 ms frame with ``command``; while powered off, at wall-clock pace."""
@@ -267,7 +264,7 @@ class SensorBridge(Node):
     def _wait_for_answer(self) -> None:
         """The last frame published waits for the engine's answer (lock-step)."""
         self._flush()
-        self.lock.published(self.last_sim_t, self.steady.now().nanoseconds * 1e-9)
+        self.lock.published(self.last_sim_t, self._now())
 
     def _advance(self) -> None:
         """One frame with the held command (no answer in time, or the free run before the
@@ -294,7 +291,7 @@ class SensorBridge(Node):
 
     def _take(self, first_ns: int, commands: list[np.ndarray]) -> None:
         """Commands of the frames from ``first_ns`` on: the first command restarts the robot in
-        its pose; an answer to the frame waited for runs; any other is stale."""
+        its pose; the others join the queue, and an answer to the frame waited for runs."""
         if not self.started and self.reset_on_first:
             # The robot restarts (physics and noise reseeded) while the clock goes on
             # from where the free run left it: sim time never jumps back, and the
@@ -312,17 +309,13 @@ class SensorBridge(Node):
             return
         self.started = True
         if self.mode != 'accelerated':
-            self.latency.answered(first_ns, self.steady.now().nanoseconds * 1e-9)
+            self.latency.answered(first_ns, self._now())
             self.realtime.put(first_ns, commands)
             return
         self.queue.put(first_ns, commands)
         if self.lock.waiting_ns is None or not self.queue.due(self.lock.waiting_ns):
             return        # stale, or for frames ahead: they wait in the queue until their frame
-        self.lock.advanced()
-        if self._held_for_pause():
-            self.deferred = True
-        else:
-            self._run()
+        self._step_on()
 
     def _on_command(self, msg: JointState) -> None:
         """A per-frame command (another engine's): one command for the frame it answers."""
@@ -341,8 +334,8 @@ class SensorBridge(Node):
             commands = list(validate_commands(points, self.robot))
         except (InputMessageError, JointCommandError) as exc:
             self.rejected += 1
-            self._warnings.warn(f'rejected a command batch: {exc} (holding the last '
-                                       f'valid command)')
+            self._warnings.warn(f'rejected a command batch: {exc} (holding the last valid '
+                                f'command)')
             self._answer(time_to_ns(msg.header.stamp), None)
             return
         self._answer(first_ns, commands)
@@ -352,19 +345,27 @@ class SensorBridge(Node):
             self._take(first_ns, commands)
         elif self.mode == 'accelerated' and self.lock.answers(first_ns):
             # a refused answer still answers its frame: one frame with the held command
-            self.lock.advanced()
             self.queue.put(first_ns, [self.held if self.held is not None
                                       else self.frame.joint_positions])
-            if self._held_for_pause():
-                self.deferred = True
-            else:
-                self._run()
+            self._step_on()
+
+    def _step_on(self) -> None:
+        """The frame waited for is answered: step on now, or once the pause call is."""
+        self.lock.advanced()
+        if self._held_for_pause():
+            self.deferred = True
+        else:
+            self._run()
+
+    def _now(self) -> float:
+        """Steady-clock time, s (timeouts: sim time stops while the bridge waits)."""
+        return self.steady.now().nanoseconds * 1e-9
 
     def _held_for_pause(self) -> bool:
         """True while sim time waits for fitness_assessor/pause to answer an edge."""
         if self.block_since is None:
             return False
-        now = self.steady.now().nanoseconds * 1e-9
+        now = self._now()
         if not self.pause_queue or now - self.block_since >= self.pause_wait:
             if self.pause_queue:
                 self.get_logger().warning('fitness_assessor/pause did not answer in '
@@ -374,7 +375,7 @@ class SensorBridge(Node):
         return True
 
     def _check_lockstep(self) -> None:
-        now = self.steady.now().nanoseconds * 1e-9
+        now = self._now()
         if (not self.started and self.lock.waiting_ns is not None
                 and now - self.lock.since >= min(self.lock.timeout, 0.02)):
             # Nobody has answered yet (the engine is starting, or waits for its first gait and
@@ -388,12 +389,12 @@ class SensorBridge(Node):
                 self._wait_for_answer()
             return
         if self._held_for_pause():
-            self.lock.since = self.steady.now().nanoseconds * 1e-9   # no timeout while held
+            self.lock.since = self._now()   # no timeout while held
             return
         if self.deferred or (len(self.queue) and self.lock.waiting_ns is None):
             self.deferred = False
             self._run()
-        elif self.lock.timed_out(self.steady.now().nanoseconds * 1e-9):
+        elif self.lock.timed_out(self._now()):
             self._advance()
 
     def _realtime_tick(self) -> None:
@@ -412,7 +413,7 @@ class SensorBridge(Node):
 
     def _service_pause_queue(self) -> None:
         if self.pause_future is not None and not self.pause_future.done():
-            now = self.steady.now().nanoseconds * 1e-9
+            now = self._now()
             if now - self.pause_called_at < self.pause_call_timeout:
                 return
             self.get_logger().warning(
@@ -443,7 +444,7 @@ class SensorBridge(Node):
             return
         value = self.pause_queue[0]
         self.get_logger().info(f'calling fitness_assessor/pause({value})')
-        self.pause_called_at = self.steady.now().nanoseconds * 1e-9
+        self.pause_called_at = self._now()
         self.pause_future = self.pause_client.call_async(SetBool.Request(data=value))
         self.pause_future.add_done_callback(lambda _f: self._service_pause_queue())
 

@@ -26,8 +26,8 @@ from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import (FitnessProgress, FitnessReport, GaitParameters, SensorBatch,
                                StepPhase, StepPhaseBatch)
 from trajectory_msgs.msg import JointTrajectory
-from aibo_gait_ros.nodes.common import (EXECUTOR, latched_qos, reliable_qos, run_node,
-                                        subscribe_fields)
+from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, latched_qos, publish_frames_param,
+                                        reliable_qos, run_node, subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import WAIT_FOR_READERS, StartGate, has_readers, readers
 
@@ -81,11 +81,8 @@ PARAMETERS = (
           'frame t covers the frames up to t + (1 + lookahead) × batch_frames − 1, so that the '
           'bridge steps one batch while the engine computes the next (each frame gets the same '
           'targets; only when they are computed changes); 0: just the batch from t', 0, 4),
-    Param('publish_frames', None,
-          'also publish step_phase for every frame (for other stacks); default: in realtime '
-          'mode only (the learn graph reads step_phase_batch)',
-          default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
-          default_text='realtime mode'),
+    publish_frames_param('step_phase for every frame',
+                         ' (the learn graph reads step_phase_batch)'),
     Param('start_time', 0.0,
           "accelerated mode: frames stamped before this sim time (s) are answered with the first "
           "frame's joint targets without advancing the gait or publishing step_phase (the learn "
@@ -136,6 +133,7 @@ class WalkingEngineNode(Node):
         self.request = (0.0, 0.0, 0.0)
         self.last_cmd_time = None
         self.rejected = 0
+        self._warnings = Warnings(self.get_logger())
         accelerated = self.mode == 'accelerated'
         self.answers_batches = accelerated or v['pace'] == 'sensor_batch'
         self.wait_gait = bool(v['wait_for_gait']) and accelerated
@@ -275,7 +273,7 @@ class WalkingEngineNode(Node):
             stamps = batch_stamps_ns(msg)
             check_batch_stamps(stamps, 'sensor_batch')
         except InputMessageError as exc:
-            self.get_logger().warning(f'ignored a sensor batch: {exc}', throttle_duration_sec=1.0)
+            self._warnings.warn(f'ignored a sensor batch: {exc}')
             return
         self.horizon_ns = stamps[-1] + (self.horizon - 1) * FRAME_NS
         self._answer(stamps[-1])
