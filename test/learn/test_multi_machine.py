@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -218,14 +219,23 @@ def test_a_robots_part_stops_when_the_manager_leaves(tmp_path, domain_id):
     part, with no evolution/status publisher left, stops its nodes and exits 1 about
     MANAGER_GONE (10 s) later."""
     env = harness.ros_env(domain_id)
-    common = ['--max-evaluations', '20', '--population-size', '3', '--no-final']
+    # a budget the run cannot reach before the test stops the manager (20 evaluations took
+    # 8 s at 16x real time and ended the run first)
+    common = ['--max-evaluations', '200', '--population-size', '3', '--no-final']
     robots = _start([str(AIBO_GAIT), 'learn', '--part', 'robots', '--out-dir',
                      str(tmp_path / 'robots'), *common], env, tmp_path / 'robots.log', tmp_path)
     manager = _start([str(AIBO_GAIT), 'learn', '--part', 'manager', '--out-dir',
                       str(tmp_path / 'manager'), *common], env, tmp_path / 'manager.log',
                      tmp_path)
     try:
-        assert robots.wait_for_output('eval 1/20', timeout=TIMEOUT), _output(robots)
+        # the first evaluation told, whichever count the robots part prints first (it shows
+        # the manager's status as it polls it, and the count may go from 0 straight to 2)
+        told_one = re.compile(r'eval [1-9][0-9]*/200')
+        deadline = time.monotonic() + TIMEOUT
+        while (not told_one.search(robots.output()) and robots.alive()
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
+        assert told_one.search(robots.output()), _output(robots)
         assert 'only parts on this machine meet' in robots.output()
         assert manager.stop() == 130, _output(manager)
         assert (tmp_path / 'manager' / 'checkpoint.json').is_file()
