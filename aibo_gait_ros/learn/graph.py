@@ -6,12 +6,12 @@ No rclpy import here.
 
 Per robot (namespace ``''`` for one robot, ``robot1 .. robotK`` for several): sensor_bridge,
 walking_engine, odometry_estimator, fitness_assessor, motion_requester. In accelerated mode
-the bridge publishes the robot's ``clock``; the nodes that read their node clock (the motion
-requester's sim-time timer) remap ``/clock`` to it and run with ``use_sim_time``. The engine,
-odometry and assessor work on the messages' stamps alone, so they do not follow the clock
-(each ``clock`` message would wake them for nothing), and the bridge publishes ``clock``
-only as often as the requester's timer needs it. The evolution manager is under no robot's
-clock.
+the bridge publishes the robot's ``clock``, and every other robot node remaps ``/clock`` to it
+and runs with ``use_sim_time``: the motion requester's timer runs on it, and the engine,
+odometry and assessor, which work on the messages' stamps, bound them by it (a message stamped
+more than ``stamp_horizon`` ahead of the robot's clock is rejected, nodes/common.StampHorizon).
+The bridge publishes ``clock`` only as often as the requester's timer needs it (5 Hz of sim
+time: each message wakes four nodes). The evolution manager is under no robot's clock.
 """
 from __future__ import annotations
 
@@ -27,8 +27,9 @@ from aibo_gait_ros.learn.options import LearnOptions, part_robot
 
 ROBOT_NODES = ('sensor_bridge', 'walking_engine', 'odometry_estimator', 'fitness_assessor',
                'motion_requester')
-#: the robot nodes that read their node clock in accelerated mode (use_sim_time)
-SIM_CLOCK_NODES = ('motion_requester',)
+#: the robot nodes that read their node clock in accelerated mode (use_sim_time): the
+#: requester's timer, and the stamp horizon of the others
+SIM_CLOCK_NODES = ('walking_engine', 'odometry_estimator', 'fitness_assessor', 'motion_requester')
 #: the node name of aibo-gait learn's monitor (learn/monitor.py), a reader of step_phase_batch
 MONITOR_NODE = 'aibo_gait_learn_monitor'
 #: the motion requester's cmd_vel rate (Hz, sim time) in the learn graph: each tick is a clock
@@ -125,20 +126,20 @@ def build_graph(opts: LearnOptions, *, monitor: bool = False) -> list[NodeSpec]:
             # the gait's clock starts when the bridge restarts the robot, not when the bridge
             # receives the first answer (a command in flight for 0.17 s would let the engine
             # step 11 free-run frames ahead: the first window 88 ms late)
-            **({'start_time': START_TIME} if accelerated else {}),
-        }))
+            **({'start_time': START_TIME} if accelerated else {}), **sim_clock,
+        }, remap))
         # nobody in the learn graph listens to odom: 10 Hz instead of every frame
         specs.append(NodeSpec('odometry_estimator', ns, {
             **executor, 'robot': opts.robot, 'odom_rate': 10.0,
-            'wait_for_readers': ['fitness_assessor'], 'gate_timeout': GATE_TIMEOUT,
-        }))
+            'wait_for_readers': ['fitness_assessor'], 'gate_timeout': GATE_TIMEOUT, **sim_clock,
+        }, remap))
         specs.append(NodeSpec('fitness_assessor', ns, {
             **executor,
             # the evolution manager, and in accelerated mode the engine (hold_for_next_gait)
             'wait_for_readers': ['evolution_manager', *(['walking_engine'] if accelerated else [])],
             'gate_timeout': GATE_TIMEOUT, 'robot': opts.robot,
-            'fitness_odometry': opts.fitness_odometry,
-        }))
+            'fitness_odometry': opts.fitness_odometry, **sim_clock,
+        }, remap))
         specs.append(NodeSpec('motion_requester', ns, {
             **executor, 'robot': opts.robot, 'scenario': opts.scenario, 'seed': opts.seed,
             'rate': REQUEST_RATE, **sim_clock,

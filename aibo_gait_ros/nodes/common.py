@@ -182,3 +182,44 @@ def publish_frames_param(what: str, note: str = '') -> Param:
                  f'also publish {what} for other stacks; default: in realtime mode only{note}',
                  default_from=lambda v: v['clock_mode'] == 'realtime', kind='bool',
                  default_text='realtime mode')
+
+
+#: every stamp-reading node's ``stamp_horizon`` parameter (see :class:`StampHorizon`)
+STAMP_HORIZON = Param(
+    'stamp_horizon', 5.0,
+    's: a message stamped further than this ahead of the node clock (the robot\'s sim time '
+    'on /clock with use_sim_time, else the system clock) is rejected with a warning and moves '
+    'nothing (one forged far-future stamp would otherwise stop the node for good)',
+    0.001, 1e6)
+
+
+class StampHorizon:
+    """Time sanity at the conversion boundary: whether a stamp lies within ``horizon`` s of the
+    node's own time base, the node clock — in accelerated mode the robot's sim time (``/clock``,
+    ``use_sim_time``; 0 until the first clock message, where sim time starts), in real-time mode
+    the system clock the robot's stamps are mapped to. A stamp beyond it is told (at most once
+    a second per kind, :class:`Warnings`) and counted in :attr:`rejected`; the caller drops the
+    message before it reaches the core, so no frontier, queue or table moves. Stamps in the past
+    pass: each core orders them against its own frontiers."""
+
+    def __init__(self, node: Node, horizon: float, warnings: 'Warnings') -> None:
+        self._clock = node.get_clock()
+        self.horizon = float(horizon)
+        self._warnings = warnings
+        self.rejected = 0
+
+    def limit(self, extra: float = 0.0) -> float:
+        """The newest stamp accepted now (s): node clock + horizon + ``extra``."""
+        return self._clock.now().nanoseconds * 1e-9 + self.horizon + extra
+
+    def ok(self, stamp: float, what: str, extra: float = 0.0) -> bool:
+        """True if ``stamp`` (s) is at most the horizon (+ ``extra``) ahead of the node clock;
+        else warn that ``what`` was rejected and return False."""
+        limit = self.limit(extra)
+        if stamp <= limit:
+            return True
+        self.rejected += 1
+        self._warnings.warn(f'rejected {what} stamped {stamp:.3f} s: more than '
+                            f'{self.horizon + extra:g} s ahead of the node clock '
+                            f'({limit - self.horizon - extra:.3f} s)', kind=f'future {what}')
+        return False

@@ -170,13 +170,16 @@ class EvolutionManagerNode(Node):
         # The robot's sim time at the report: the next individual takes over handoff_delay
         # later (the engine switches at the first step start from the message's stamp), so
         # a learning run switches gaits at the same sim time in every run.
+        # Only a report the core takes (the robot's running attempt) moves it: a stray or
+        # forged report of an unknown id must not set the take-over of every later gait.
         t = stamp_to_float(msg.header.stamp)
-        self._robot_time[robot] = max(t, self._robot_time.get(robot, 0.0))
         # A Ctrl-C may interrupt this callback between telling the optimizer and writing the
         # history row: then close() must not checkpoint that half-done state (the checkpoint
         # after the previous event is consistent with the history).
         self._busy = True
         out = self.core.on_report(robot, msg_to_report(msg), wall=time.time())
+        if out.kind != 'ignored':
+            self._robot_time[robot] = max(t, self._robot_time.get(robot, 0.0))
         self._handle(out)
         if out.finished:
             self._advance()

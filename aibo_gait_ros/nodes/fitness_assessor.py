@@ -5,7 +5,7 @@ import math
 import sys
 
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
@@ -25,8 +25,8 @@ from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT, ROBOT_NAMES
 from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, SensorBatch,
                                StepOdometry, StepPhase, StepPhaseBatch)
-from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, latched_qos, reliable_qos, run_node,
-                                        subscribe_fields)
+from aibo_gait_ros.nodes.common import (EXECUTOR, STAMP_HORIZON, StampHorizon, Warnings,
+                                        latched_qos, reliable_qos, run_node, subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
                                          subscribe_when_connected)
@@ -78,10 +78,15 @@ PARAMETERS = (
           'takes effect at the newest step_phase seen. Not on executor events (rclpy\'s '
           'EventsExecutor does not finish a coroutine callback): there a call is answered at '
           'once, at its edge\'s stamp if the edge came first', 0.0, 60.0),
+    Param('unconfirmed_pause', 30.0,
+          's on the steady clock a ~/pause press lasts when no back_switch/edge confirms it (a '
+          'stray or manual call): then assessment resumes on its own; 0: until released',
+          0.0, 86400.0),
     Param('queue_depth', 1000,
           'depth of the reliable input subscriptions (8 s of 8 ms frames)', 1, 100000),
     Param('progress_period', 0.1, 's of sim time between fitness/progress messages',
           0.0, 3600.0),
+    STAMP_HORIZON,
     WAIT_FOR_READERS,
     GATE_TIMEOUT,
 )
@@ -166,20 +171,24 @@ class FitnessAssessorNode(Node):
         self._edge_sub = self.create_subscription(BackSwitchEdge, 'back_switch/edge',
                                                   self._on_edge, reliable_qos(10))
         #: stamped edges not yet claimed by a ~/pause call, and calls waiting for their edge
-        self._pauses = PauseMatcher(edge_wait=float(v['edge_wait']))
-        # its own callback group: while a call waits for its edge, the inputs (default group)
-        # are handled; one call at a time (single-threaded: no locks needed)
+        self._pauses = PauseMatcher(edge_wait=float(v['edge_wait']),
+                                    unconfirmed=float(v['unconfirmed_pause']))
+        # its own callback group: while calls wait for their edges, the inputs (default group)
+        # and further calls are handled (reentrant: a burst of calls waits side by side instead
+        # of edge_wait each in turn; single-threaded: no locks needed)
         # rclpy's EventsExecutor never runs a coroutine callback to its end (a call hung for
         # good): there the pause is answered at once, at the edge's stamp if the edge came first
         events = v['executor'] == 'events'
+        # a deep request queue: a burst of calls is answered whole, not its last 10
         self.create_service(SetBool, '~/pause', self._on_pause_now if events else self._on_pause,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+                            qos_profile=reliable_qos(100), callback_group=ReentrantCallbackGroup())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._never_seen_since: float | None = None
         self._never_seen_warned: float | None = None
         self.create_timer(float(v['poll_period']), self._poll, clock=self._steady)
         self._last_phase = 0.0
         self._warnings = Warnings(self.get_logger())
+        self._future = StampHorizon(self, float(v['stamp_horizon']), self._warnings)
         self.get_logger().info(
             f'assessing {self._config.transition:g} s + {self._config.assess:g} s windows, '
             f'fitness odometry {self._config.fitness_odometry}, sensor timeout '
@@ -193,6 +202,8 @@ class FitnessAssessorNode(Node):
         except InputMessageError as exc:
             self._warnings.warn(f'skipped a step_phase: {exc}')
             return
+        if not self._future.ok(sample.stamp, 'step_phase'):
+            return
         self._check_gap(sample.stamp)
         self._report(self._assessor.on_phase(sample))
 
@@ -201,6 +212,8 @@ class FitnessAssessorNode(Node):
             samples = step_phase_batch_to_samples(msg)
         except InputMessageError as exc:
             self._warnings.warn(f'skipped a step_phase_batch: {exc}')
+            return
+        if not samples or not self._future.ok(max(x.stamp for x in samples), 'step_phase_batch'):
             return
         self._check_gap(samples[0].stamp)
         self._last_phase = max(self._last_phase, samples[-1].stamp)
@@ -222,6 +235,8 @@ class FitnessAssessorNode(Node):
         except InputMessageError as exc:
             self._warnings.warn(f'skipped a sensor_batch: {exc}')
             return
+        if stamps and not self._future.ok(max(stamps), 'sensor_batch'):
+            return
         ok = np.isfinite(acc).all(axis=1)
         if not ok.all():
             self._warnings.warn(f'skipped {int(np.count_nonzero(~ok))} sensor_batch frame(s): '
@@ -231,7 +246,9 @@ class FitnessAssessorNode(Node):
         self._report(self._assessor.on_imu_many(stamps, acc))
 
     def _on_step(self, msg: StepOdometry) -> None:
-        self._report(self._assessor.on_step(msg_to_step_result(msg)))
+        step = msg_to_step_result(msg)
+        if self._future.ok(step.end, 'step_odometry'):
+            self._report(self._assessor.on_step(step))
 
     def _on_imu(self, msg: Imu) -> None:
         try:
@@ -239,10 +256,14 @@ class FitnessAssessorNode(Node):
         except InputMessageError as exc:
             self._warnings.warn(f'skipped an imu sample: {exc}')
             return
+        if not self._future.ok(stamp, 'imu'):
+            return
         self._report(self._assessor.on_imu(stamp, a))
 
     def _on_edge(self, msg: BackSwitchEdge) -> None:
         stamp = stamp_to_float(msg.header.stamp)
+        if not self._future.ok(stamp, 'back_switch/edge'):
+            return
         call = self._pauses.on_edge(bool(msg.pressed), stamp)
         if call is not None:
             call.set_result(stamp)
@@ -251,7 +272,7 @@ class FitnessAssessorNode(Node):
                         ) -> SetBool.Response:
         value = bool(request.data)
         stamp = self._pauses.claim(value)
-        if (stamp is None and self._pauses.edge_wait > 0
+        if (stamp is None and value != self._assessor.paused and self._pauses.edge_wait > 0
                 and self._edge_sub.get_publisher_count() > 0):
             # the bridge publishes the edge just before it calls: wait for it (other callbacks
             # go on meanwhile; the bridge holds sim time until this call is answered)
@@ -268,7 +289,12 @@ class FitnessAssessorNode(Node):
 
     def _apply_pause(self, value: bool, stamp: float | None, response: SetBool.Response
                      ) -> SetBool.Response:
+        if value == self._assessor.paused and stamp is None:
+            response.success = True       # a repeated call: nothing changes
+            response.message = 'already paused' if value else 'not paused'
+            return response
         self._report(self._assessor.pause(value, stamp=stamp))
+        self._pauses.applied(value, stamp, self._now())
         gait = self._assessor.current_gait or '(none yet)'
         at = 'at the newest step_phase' if stamp is None else f'at {stamp:.3f} s'
         response.success = True
@@ -288,6 +314,11 @@ class FitnessAssessorNode(Node):
             self.get_logger().warning(f'no back_switch/edge for pause({value}) within '
                                       f'{self._pauses.edge_wait:g} s; it takes effect now')
             future.set_result(None)
+        if self._pauses.press_expired(now) and self._assessor.paused:
+            self.get_logger().warning(
+                f'no back_switch/edge confirmed the pause in {self._pauses.unconfirmed:g} s (a '
+                'stray ~/pause call?): assessment resumes')
+            self._report(self._assessor.pause(False))
         self._warn_never_seen(now)
         self._report(self._assessor.poll(now))
 

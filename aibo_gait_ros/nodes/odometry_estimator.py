@@ -35,8 +35,8 @@ from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS, ROBOT_NAMES, load
 from aibo_gait_ros.core.robot.kinematics import LegKinematics
 from aibo_gait_ros.msg import (FootContacts, SensorBatch, StepOdometry, StepPhase,
                                StepPhaseBatch)
-from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, reliable_qos, run_node,
-                                        subscribe_fields)
+from aibo_gait_ros.nodes.common import (EXECUTOR, STAMP_HORIZON, StampHorizon, Warnings,
+                                        reliable_qos, run_node, subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import (GATE_TIMEOUT, WAIT_FOR_READERS, readers,
                                          subscribe_when_connected)
@@ -119,6 +119,7 @@ PARAMETERS = (
           "(a real robot's calibration walks for aibo-gait calibrate-odometry --walks); '': none"),
     Param('queue_depth', 1000,
           'depth of the reliable input subscriptions (8 s of 8 ms frames)', 1, 100000),
+    STAMP_HORIZON,
     WAIT_FOR_READERS,
     GATE_TIMEOUT,
 )
@@ -220,6 +221,7 @@ class OdometryEstimatorNode(Node):
         self._last_odom = -float('inf')
         self._late = 0
         self._warnings = Warnings(self.get_logger())
+        self._future = StampHorizon(self, float(v['stamp_horizon']), self._warnings)
         self.skipped_frames = 0
         qos = reliable_qos(int(v['queue_depth']))
         self._pub_step = self.create_publisher(StepOdometry, 'step_odometry', qos)
@@ -257,6 +259,8 @@ class OdometryEstimatorNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         self._delivered['joint_states'] = True
         stamp = stamp_to_float(msg.header.stamp)
+        if not self._future.ok(stamp, 'joint_states'):
+            return
         front = None
         try:
             try:
@@ -278,6 +282,8 @@ class OdometryEstimatorNode(Node):
     def _on_contacts(self, msg: FootContacts) -> None:
         self._delivered['foot_contacts'] = True
         stamp = stamp_to_float(msg.header.stamp)
+        if not self._future.ok(stamp, 'foot_contacts'):
+            return
         try:
             cl, cr = foot_contacts_to_bools(msg, self._legs)
         except InputMessageError as exc:
@@ -291,7 +297,8 @@ class OdometryEstimatorNode(Node):
         except InputMessageError as exc:
             self._warnings.warn(f'skipped a step_phase: {exc}')
             return
-        self._publish(self._estimator.add_phase(sample))
+        if self._future.ok(sample.stamp, 'step_phase'):
+            self._publish(self._estimator.add_phase(sample))
 
     def _on_batch(self, msg: SensorBatch) -> None:
         """A sensor batch: the hind feet of all its frames in one pass of the kinematics."""
@@ -302,6 +309,8 @@ class OdometryEstimatorNode(Node):
             hind = sensor_batch_angles(msg, self._feet.joint_names)
         except InputMessageError as exc:
             self._skip('sensor_batch', math.nan, exc)
+            return
+        if stamps and not self._future.ok(max(stamps), 'sensor_batch'):
             return
         angles = np.full((len(stamps), len(JOINT_NAMES)), math.nan)
         angles[:, self._cols['hind']] = hind
@@ -339,6 +348,8 @@ class OdometryEstimatorNode(Node):
         except InputMessageError as exc:
             self._warn('phase' + re.sub(r'[0-9.]+', '#', str(exc)),
                        f'skipped a step_phase_batch: {exc}')
+            return
+        if samples and not self._future.ok(max(x.stamp for x in samples), 'step_phase_batch'):
             return
         self._publish(self._estimator.add_phases(samples))
 

@@ -28,7 +28,7 @@ from aibo_gait_ros.core.robot.joints import (JointCommandError, validate_command
                                              validate_commands)
 from aibo_gait_ros.msg import BackSwitchEdge, FootContacts, SensorBatch
 from trajectory_msgs.msg import JointTrajectory
-from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, publish_frames_param,
+from aibo_gait_ros.nodes.common import (EXECUTOR, STAMP_HORIZON, Warnings, publish_frames_param,
                                         reliable_qos, run_node, subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented, from_fields
 
@@ -70,6 +70,7 @@ PARAMETERS = (
     Param('reset_on_first_command', True,
           'restart the robot standing in the first commanded pose, so the gait starts from its '
           'own posture'),
+    STAMP_HORIZON,
 )
 
 
@@ -176,6 +177,7 @@ class SensorBridge(Node):
         self.held = None                     # last valid command (12,)
         self.started = False                 # first command received
         self.rejected = 0
+        self.horizon_ns = int(round(float(v['stamp_horizon']) * 1e9))
         self._warnings = Warnings(self.get_logger())
         self.frames = 0
         self.lock = LockStep(timeout)
@@ -341,6 +343,15 @@ class SensorBridge(Node):
         self._answer(first_ns, commands)
 
     def _answer(self, first_ns: int, commands: list[np.ndarray] | None) -> None:
+        # Time sanity: the bridge's time base is the robot's own newest frame; a command for
+        # a frame further ahead than the horizon is no answer to anything (and must not wait
+        # in the queue)
+        if first_ns > self.last_frame_ns + self.horizon_ns:
+            self.rejected += 1
+            self._warnings.warn(f'rejected a command stamped {first_ns * 1e-9:.3f} s: more than '
+                                f'{self.horizon_ns * 1e-9:g} s ahead of the robot\'s newest '
+                                f'frame ({self.last_frame_ns * 1e-9:.3f} s)', kind='future command')
+            return
         if commands is not None:
             self._take(first_ns, commands)
         elif self.mode == 'accelerated' and self.lock.answers(first_ns):

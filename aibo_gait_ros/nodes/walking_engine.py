@@ -26,8 +26,9 @@ from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.msg import (FitnessProgress, FitnessReport, GaitParameters, SensorBatch,
                                StepPhase, StepPhaseBatch)
 from trajectory_msgs.msg import JointTrajectory
-from aibo_gait_ros.nodes.common import (EXECUTOR, Warnings, latched_qos, publish_frames_param,
-                                        reliable_qos, run_node, subscribe_fields)
+from aibo_gait_ros.nodes.common import (EXECUTOR, STAMP_HORIZON, StampHorizon, Warnings,
+                                        latched_qos, publish_frames_param, reliable_qos, run_node,
+                                        subscribe_fields)
 from aibo_gait_ros.nodes.parameters import Param, declare, documented
 from aibo_gait_ros.nodes.startup import WAIT_FOR_READERS, StartGate, has_readers, readers
 
@@ -87,6 +88,7 @@ PARAMETERS = (
           "accelerated mode: frames stamped before this sim time (s) are answered with the first "
           "frame's joint targets without advancing the gait or publishing step_phase (the learn "
           "graph's bridge restarts the robot at this time)", 0.0, 1e6),
+    STAMP_HORIZON,
     WAIT_FOR_READERS,
 )
 
@@ -134,6 +136,7 @@ class WalkingEngineNode(Node):
         self.last_cmd_time = None
         self.rejected = 0
         self._warnings = Warnings(self.get_logger())
+        self._future = StampHorizon(self, float(v['stamp_horizon']), self._warnings)
         accelerated = self.mode == 'accelerated'
         self.answers_batches = accelerated or v['pace'] == 'sensor_batch'
         self.wait_gait = bool(v['wait_for_gait']) and accelerated
@@ -205,9 +208,18 @@ class WalkingEngineNode(Node):
             self.rejected += 1
             self.get_logger().error(f'rejected gait: {exc}; keeping {self.engine.gait.gait_id}')
             return
-        self.table = None
         not_before = time_to_ns(msg.header.stamp)
+        # the manager stamps a gait handoff_delay after the report it follows
+        if not self._future.ok(not_before * 1e-9, 'gait_parameters',
+                               extra=self.handoff.handoff_ns * 1e-9):
+            self.rejected += 1
+            return
+        self.table = None
+        dropped = self.handoff.dropped
         late = self.handoff.on_gait(gait, gait.gait_id, not_before)
+        if self.handoff.dropped > dropped:
+            self._warnings.warn(f'{self.handoff.dropped} gait(s) dropped unwalked: more than '
+                                f'{self.handoff.max_pending} waited for their take-over stamps')
         if late is not None:
             self.get_logger().warning(
                 f'gait {gait.gait_id} arrived {late:.3f} s of sim time after its take-over '
@@ -220,11 +232,17 @@ class WalkingEngineNode(Node):
 
     def _on_report(self, msg: FitnessReport) -> None:
         """The current gait's report: the next gait takes over handoff_delay later."""
+        if not self._future.ok(time_to_ns(msg.header.stamp) * 1e-9, 'fitness report'):
+            return
         self.handoff.on_report(msg.gait_id, time_to_ns(msg.header.stamp))
         self._release_hold()
 
     def _on_progress(self, msg: FitnessProgress) -> None:
         """The assessor's frontier, with its newest report (the report may come second)."""
+        if not (self._future.ok(time_to_ns(msg.header.stamp) * 1e-9, 'fitness/progress')
+                and self._future.ok(time_to_ns(msg.last_report_stamp) * 1e-9,
+                                    'fitness/progress report')):
+            return
         if msg.last_report_gait_id:
             self.handoff.on_report(msg.last_report_gait_id, time_to_ns(msg.last_report_stamp))
         if self.handoff.on_progress(time_to_ns(msg.header.stamp)):
@@ -274,6 +292,8 @@ class WalkingEngineNode(Node):
             check_batch_stamps(stamps, 'sensor_batch')
         except InputMessageError as exc:
             self._warnings.warn(f'ignored a sensor batch: {exc}')
+            return
+        if not self._future.ok(stamps[-1] * 1e-9, 'sensor_batch'):
             return
         self.horizon_ns = stamps[-1] + (self.horizon - 1) * FRAME_NS
         self._answer(stamps[-1])

@@ -23,7 +23,9 @@
     sensor_timeout: 2.0
     poll_period: 0.1
     edge_wait: 0.5
+    unconfirmed_pause: 30.0
     queue_depth: 1000
     progress_period: 0.1
+    stamp_horizon: 5.0
     wait_for_readers: ['']
     gate_timeout: 0.0

@@ -31,5 +31,6 @@
     child_frame_id: base_link
     step_log: ''
     queue_depth: 1000
+    stamp_horizon: 5.0
     wait_for_readers: ['']
     gate_timeout: 0.0

@@ -18,6 +18,7 @@
     batch_frames: 4
     publish_frames: false
     reset_on_first_command: true
+    stamp_horizon: 5.0
     noise: true
     field_protocol: true
     fall_at: -1.0

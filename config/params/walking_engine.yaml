@@ -20,4 +20,5 @@
     lookahead: 1
     publish_frames: false
     start_time: 0.0
+    stamp_horizon: 5.0
     wait_for_readers: ['']

@@ -243,3 +243,31 @@ def test_three_robots_served_in_parallel_with_out_of_order_reports(ros, start_no
     assert sorted(r for r, _, _ in first3) == robots    # one individual each, before any report
     cp = json.loads((out / 'checkpoint.json').read_text())
     assert cp['optimizer'] == reference_state(9, 6, 18)
+
+
+def test_a_report_of_an_unknown_id_does_not_set_the_next_take_over(ros, start_node, tmp_path):
+    """A report of an unknown id stamped 2e9 s, then the real report stamped 5 s: it is
+    ignored, and the next gait takes over at 5 s + handoff_delay (1 s), not 2e9 + 1 s (the
+    manager took the stamp of every report before rejecting its id)."""
+    from aibo_gait_ros.conversions import float_to_stamp, stamp_to_float
+    from aibo_gait_ros.msg import GaitParameters
+    from aibo_gait_ros.nodes.common import latched_qos
+    out = tmp_path / 'run'
+
+    def script(robot, gid, genes):
+        if not gid.endswith('g0/i0/a0'):
+            return None
+        forged, real = Assessor.report(asr, 'nobody/g0/i0/a0', 0.5), \
+            Assessor.report(asr, gid, fitness_of(genes))
+        forged.header.stamp, real.header.stamp = float_to_stamp(2e9), float_to_stamp(5.0)
+        return [forged, real]
+
+    asr = Assessor(ros, script=script)
+    stamps: dict[str, float] = {}
+    asr.node.create_subscription(GaitParameters, 'gait_parameters', lambda m: stamps.setdefault(
+        m.gait_id, stamp_to_float(m.header.stamp)), latched_qos())
+    proc = start_node('evolution_manager', ros_args=manager_args(
+        out, population_size=3, max_evaluations=2, seed=2))
+    assert ros.spin_until(lambda: 'T/g0/i1/a0' in stamps, 40), proc.output()
+    assert 'report ignored: unknown id' in proc.output()
+    assert abs(stamps['T/g0/i1/a0'] - 6.0) < 1e-6, stamps

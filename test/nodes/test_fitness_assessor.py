@@ -392,3 +392,88 @@ def test_press_a_frame_before_the_window_end_restarts_in_any_arrival_order(
     ros.spin_for(0.5)
     assert len(d.reports) == 1, proc.output()
     _same(d.reports[0], want[0])
+
+
+def _forged(stamp: float):
+    """One message of every stamped input, all stamped ``stamp``."""
+    req = REQ
+    return [('phase', PhaseSample(stamp, 'g1', 0, 0.0, True, req, req)),
+            ('imu', (stamp, np.array([0.0, 0.0, 9.81]))),
+            ('step', StepResult('g1', 0, stamp - 0.48, stamp, 0.48, True, '', REQ, REQ, REQ,
+                                REQ, REQ, np.array([0.5, 0.5]), np.array([0.3, 0.0, 0.0]))),
+            ('edge', (True, stamp))]
+
+
+@pytest.mark.parametrize('clock', ['system', 'sim'])
+def test_far_future_stamps_are_rejected_and_move_no_frontier(ros, start_node, clock):
+    """A step_phase, imu, step_odometry and back_switch/edge stamped far ahead of the node
+    clock, before a walking individual: each is rejected with a warning and the individual's
+    report is the core's for the real stream alone (before the horizon the forged step_phase
+    made every real sample "late": no report ever). ``system``: stamps of 2e9 s against the
+    system clock; ``sim``: use_sim_time with the robot's clock at 10 s, stamps of 100 s (which
+    the system clock would let through)."""
+    args = [*FRAMES] + (['-p', 'use_sim_time:=true'] if clock == 'sim' else [])
+    proc = start_node('fitness_assessor', ros_args=args)
+    d = Driver(ros)
+    d.connect(proc)
+    if clock == 'sim':
+        from rosgraph_msgs.msg import Clock
+
+        from aibo_gait_ros.conversions import float_to_stamp
+        pub = ros.node('fitness_test_clock').create_publisher(Clock, 'clock', 10)
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 10.0), proc.output()
+        for _ in range(5):                  # the node's time source takes the newest
+            pub.publish(Clock(clock=float_to_stamp(10.0)))
+            ros.spin_for(0.05)
+    forged = 2e9 if clock == 'system' else 100.0
+    d.play(_forged(forged))
+    ros.spin_for(0.3)
+    ev = stream(6.0)
+    want = core(ev)
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
+    ros.spin_for(0.3)
+    assert len(d.reports) == 1
+    _same(d.reports[0], want[0])
+    out = proc.output()
+    for topic in ('step_phase', 'imu', 'step_odometry', 'back_switch/edge'):
+        assert f'rejected {topic} stamped {forged:.3f} s' in out, out
+
+
+def test_unconfirmed_press_expires_and_assessment_resumes(ros, start_node):
+    """A ~/pause(true) that no back_switch/edge confirms (a stray call) pauses, and after
+    unconfirmed_pause (1 s here) assessment resumes on its own: the walking individual is
+    reported (before, a stray press stopped assessment for good). A press that its edge
+    confirms does not expire (the pickup tests above hold it 1.2 s and longer)."""
+    proc = start_node('fitness_assessor', ros_args=[*FRAMES, '-p', 'unconfirmed_pause:=1.0',
+                                                    '-p', 'edge_wait:=0.1'])
+    d = Driver(ros)
+    d.connect(proc)
+    d.pause(True)
+    ros.spin_for(1.5)
+    assert 'no back_switch/edge confirmed the pause in 1 s' in proc.output(), proc.output()
+    ev = stream(6.0)
+    want = core(ev)
+    d.play(ev)
+    assert ros.spin_until(lambda: d.reports, 10.0), proc.output()
+    _same(d.reports[0], want[0])
+
+
+def test_a_burst_of_pause_calls_is_answered_whole(ros, start_node):
+    """30 unconfirmed pause calls at once (edge_wait 0.5 s each): every one is answered —
+    the calls wait for their edges side by side, and repeated ones are answered at once
+    (one at a time they held the service 0.5 s each: 15 s, and calls beyond the service's
+    queue were lost)."""
+    from std_srvs.srv import SetBool
+    proc = start_node('fitness_assessor', ros_args=FRAMES)
+    d = Driver(ros)
+    d.connect(proc)
+    from rclpy.qos import QoSProfile
+    client = ros.node('burst_caller').create_client(SetBool, 'fitness_assessor/pause',
+                                                    qos_profile=QoSProfile(depth=100))
+    assert client.wait_for_service(10.0)
+    calls = [client.call_async(SetBool.Request(data=k % 3 != 2)) for k in range(30)]
+    assert ros.spin_until(lambda: all(f.done() for f in calls), 8.0), \
+        (sum(f.done() for f in calls), proc.output())
+    assert all(f.result().success for f in calls)
+    assert proc.alive()

@@ -291,3 +291,31 @@ def test_a_bad_calibration_file_exits_with_a_one_line_reason(start_node, tmp_pat
     proc.proc.wait(30.0)
     assert proc.proc.returncode not in (0, None)
     assert 'scale must be three positive numbers' in proc.output(), proc.output()
+
+
+def test_far_future_stamps_are_rejected_and_move_no_frontier(ros, start_node, trial):
+    """One joint_states, foot_contacts and step_phase stamped 2e9 s (past the node clock, the
+    system clock here, by far more than stamp_horizon) before the real stream: each is
+    rejected with a warning, and the real frames give the core's steps (before the horizon
+    the forged stamps became the frontiers and every later step was a frame_gap)."""
+    from aibo_gait_ros.conversions import float_to_stamp
+    proc = start_node('odometry_estimator', ros_args=FRAMES)
+    h = _Harness(ros)
+    h.wait_connected(proc)
+    forged = _messages(trial, 0)
+    for m in forged:
+        m.header.stamp = float_to_stamp(2e9)
+    for p, m in zip(h.pubs, forged):
+        p.publish(m)
+    ros.spin_for(0.3)
+    expected, _ = _core_steps(trial)
+    h.play(trial, hold_last_joint=True)
+    assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
+    ros.spin_for(0.3)
+    assert len(h.steps) == len(expected)
+    for msg, u in zip(h.steps, expected):
+        _assert_same(msg, u.step)
+    out = proc.output()
+    for topic in ('joint_states', 'foot_contacts', 'step_phase'):
+        assert f'rejected {topic} stamped 2000000000.000 s' in out, out
+    assert proc.alive()

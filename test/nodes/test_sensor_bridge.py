@@ -357,3 +357,25 @@ def test_bad_command_batches_are_rejected_and_the_last_valid_command_held(ros, s
     for reason in ('point 1 has 11 positions', 'point 2 has a non-finite target',
                    'point 3 at 16000000 ns, not 24000000 ns', "'lf_tail'"):
         assert reason in log, reason
+
+
+def test_a_command_stamped_far_ahead_is_rejected(ros, start_node):
+    """A command batch for a frame 2e9 s ahead of the robot's newest frame (more than
+    stamp_horizon) is rejected with a warning instead of waiting in the command queue; the
+    lock-step goes on with the valid answers."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from aibo_gait_ros.conversions import float_to_stamp
+    robot = load_robot('ers7')
+    pose = standing_pose(robot)
+    bridge = start_node('sensor_bridge', ros_args=['-p', 'field_protocol:=false', '-p',
+                                                   'lockstep_timeout:=3.0'])
+    a = BatchAnswerer(ros, pose)
+    assert ros.spin_until(lambda: len(a.batches) >= 20, 30.0), bridge.output()
+    forged = JointTrajectory(joint_names=list(JOINT_NAMES))
+    forged.header.stamp = float_to_stamp(2e9)
+    forged.points.append(JointTrajectoryPoint(positions=[float(v) for v in pose]))
+    a.pub.publish(forged)
+    n = len(a.batches)
+    assert ros.spin_until(lambda: len(a.batches) >= n + 20, 30.0), bridge.output()
+    assert 'rejected a command stamped 2000000000.000 s' in bridge.output()

@@ -204,3 +204,26 @@ def test_answers_reach_lookahead_batches_ahead(ros, start_node):
     plain = answers(['-p', 'lookahead:=0'], [[0], [1, 2, 3, 4]])
     assert [(first, len(points)) for first, points in plain] == [(0, 4), (4, 4)]
     assert plain[0][1] + plain[1][1] == ahead[0][1]
+
+
+def test_a_gait_stamped_far_ahead_is_rejected_and_blocks_no_later_gait(ros, start_node):
+    """A gait whose take-over stamp is 2e9 s (far past the node clock + handoff_delay +
+    stamp_horizon) is rejected with a warning; the valid gait after it takes over (the
+    first-in-first-out gait queue waited for 2e9 s before)."""
+    from aibo_gait_ros.conversions import float_to_stamp
+    engine = start_node('walking_engine')
+    f = FakeFrames(ros)
+    node = ros.node('gait_sender')
+    pub = node.create_publisher(GaitParameters, 'gait_parameters', latched_qos())
+    assert ros.spin_until(lambda: len(f.phases) >= 10, 30.0), engine.output()
+    forged = gait_to_msg(load_gait(config_dir() / 'gaits' / 'ers7_initial.yaml'))
+    forged.gait_id = 'run/g0/i1/a0'
+    forged.header.stamp = float_to_stamp(2e9)
+    pub.publish(forged)
+    assert ros.spin_until(lambda: 'rejected gait_parameters stamped 2000000000.000 s'
+                          in engine.output(), 20.0), engine.output()
+    good = gait_to_msg(load_gait(config_dir() / 'gaits' / 'ers210_table1_best.yaml'))
+    good.gait_id = 'run/g0/i2/a0'
+    pub.publish(good)
+    assert ros.spin_until(lambda: f.phases[-1].gait_id == 'run/g0/i2/a0', 30.0), engine.output()
+    assert all(p.gait_id != 'run/g0/i1/a0' for p in f.phases)

@@ -19,7 +19,8 @@ A frame that may not be answered is held (:meth:`Handoff.hold_frame`); :meth:`Ha
 gives it back as soon as it may. Each wait lasts at most ``hold_timeout`` s on the steady clock
 (:meth:`Handoff.check_timeout`): without a next gait the engine walks on with the current one;
 without the assessor's progress it stops waiting for the assessor until progress returns.
-Stamps are integer nanoseconds of sim time; the steady time is the caller's. No ROS here.
+At most ``max_pending`` gaits wait (the oldest are dropped). Stamps are integer nanoseconds of
+sim time; the steady time is the caller's. No ROS here.
 """
 from __future__ import annotations
 
@@ -47,6 +48,10 @@ class Handoff(Generic[Frame]):
     held: Frame | None = None        # the frame waiting to be answered
     held_ns: int = 0
     held_since: float = 0.0
+    #: gaits waiting at most (a flood of gaits drops the oldest: of gaits due together the
+    #: newest takes over anyway); :attr:`dropped` counts those dropped
+    max_pending: int = 16
+    dropped: int = 0
 
     @property
     def latest_id(self) -> str:
@@ -59,6 +64,9 @@ class Handoff(Generic[Frame]):
         if not_before_ns and self.last_frame_ns >= not_before_ns:
             late = (self.last_frame_ns - not_before_ns) * 1e-9
         self.pending.append((not_before_ns, gait))
+        if len(self.pending) > self.max_pending:
+            del self.pending[:len(self.pending) - self.max_pending]
+            self.dropped += 1
         self.current_id = gait_id
         self.hold_at = None
         return late

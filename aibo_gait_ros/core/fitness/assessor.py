@@ -57,6 +57,10 @@ SENSOR_TIMEOUT = 'sensor_timeout'
 NO_VALID_STEPS = 'no_valid_steps'
 
 _TOL = 1e-9
+#: step results kept at most while their window is open, and finished gait ids remembered (the
+#: manager never re-sends one; forged ids or stamps must not grow the tables without bound)
+MAX_STEPS = 4096
+MAX_FINISHED = 4096
 
 
 @dataclass(frozen=True)
@@ -132,7 +136,7 @@ class FitnessAssessor:
         self.config = config or FitnessConfig()
         self._attempt: _Attempt | None = None
         self._current_gait: str | None = None
-        self._finished: set[str] = set()
+        self._finished: dict[str, None] = {}     # insertion-ordered: the oldest dropped first
         self._paused = False
         #: press stamp cutting the running attempt, while step_phase has not reached it yet
         self._cut: float | None = None
@@ -204,6 +208,8 @@ class FitnessAssessor:
         """A ``step_odometry`` result (arrives after the step's phase samples)."""
         if step.gait_id not in self._finished:
             self._steps[(step.gait_id, int(step.step_index))] = step
+            if len(self._steps) > MAX_STEPS:
+                del self._steps[next(iter(self._steps))]
         self._check()
         return self._flush()
 
@@ -398,7 +404,9 @@ class FitnessAssessor:
         self._finish(att)
 
     def _finish(self, att: _Attempt) -> None:
-        self._finished.add(att.gait_id)
+        self._finished[att.gait_id] = None
+        if len(self._finished) > MAX_FINISHED:
+            del self._finished[next(iter(self._finished))]
         self._attempt = None
         self._steps = {k: v for k, v in self._steps.items() if k[0] != att.gait_id}
 

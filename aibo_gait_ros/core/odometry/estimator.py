@@ -57,6 +57,9 @@ from aibo_gait_ros.core.odometry.steps import (
 _FRAMELESS_WAIT = 2.0
 #: s of frames kept at most while no step is pending (e.g. no step_phase at all)
 _BUFFER_SECONDS = 10.0
+#: half-received frames (joint angles without paw switches, or the reverse) kept at most (2 s
+#: of frames): beyond it the oldest is dropped, so stamps that never pair cannot grow it
+_MAX_PENDING = 256
 
 
 def _key(stamp: float) -> int:
@@ -140,6 +143,8 @@ class OdometryEstimator:
         self._cm_counter = 0
         #: frames that arrived after their step was closed
         self.late_frames = 0
+        #: half-received frames dropped unpaired (more than _MAX_PENDING waited)
+        self.unpaired_frames = 0
 
     # -- inputs --------------------------------------------------------------------------------
 
@@ -249,6 +254,9 @@ class OdometryEstimator:
         pend = self._pending.get(k)
         if pend is None:
             pend = self._pending[k] = _Pending(stamp)
+            if len(self._pending) > _MAX_PENDING:
+                del self._pending[next(iter(self._pending))]     # the oldest to arrive
+                self.unpaired_frames += 1
         if left is not None and right is not None:
             l3 = np.asarray(left, dtype=float)
             r3 = np.asarray(right, dtype=float)

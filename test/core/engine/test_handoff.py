@@ -85,3 +85,13 @@ def test_hold_timeouts_walk_on_and_progress_returns():
     assert h.may_step(30 * S)                  # not waiting for the assessor now
     assert h.on_progress(19 * S) is True and not h.progress_lost
     assert not h.may_step(30 * S)
+
+
+def test_the_gait_queue_is_bounded():
+    """A flood of 1000 gaits keeps the newest max_pending (16) and counts what it dropped; the
+    newest still takes over when its stamp comes (before, the queue grew by every gait)."""
+    h = Handoff('a')
+    for k in range(1000):
+        h.on_gait(f'gait{k}', f'g{k}', (k + 1) * S)
+    assert len(h.pending) == h.max_pending == 16 and h.dropped == 1000 - 16
+    assert h.due(1000 * S)[-1] == 'gait999'

@@ -488,3 +488,20 @@ def test_settled_never_passes_a_report_still_to_come(case):
     assert len(robot.results) >= 1 and a.broken == []
     last = robot.stamp() - DT
     assert a.settled == pytest.approx(last, abs=1e-6) or a.settled > last - DT
+
+
+def test_step_results_and_finished_ids_are_bounded():
+    """Step results of 10,000 forged ids and 10,000 finished attempts: the tables keep at most
+    MAX_STEPS and MAX_FINISHED entries (they grew by every forged id or stamp)."""
+    from aibo_gait_ros.core.fitness import assessor as mod
+    a = FitnessAssessor(FitnessConfig(transition=0.0, assess=0.016, result_wait=0.0))
+    v = np.array([0.3, 0.0, 0.0])
+    for k in range(10_000):
+        a.on_step(StepResult(f'forged{k}', 0, 0.0, 0.48, 0.48, True, '', v, v, v, v, v,
+                             np.array([0.5, 0.5]), v))
+    assert len(a._steps) == mod.MAX_STEPS
+    for k in range(10_000):      # each gait a window of 2 frames: an attempt ends, reported
+        t = 1.0 + 0.1 * k
+        for j in range(4):
+            a.on_phase(PhaseSample(t + j * 0.008, f'g{k}', 0, 0.0, j == 0, v, v))
+    assert len(a._finished) == mod.MAX_FINISHED

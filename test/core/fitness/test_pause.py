@@ -41,3 +41,23 @@ def test_unclaimed_edges_are_bounded():
     for k in range(1000):
         m.on_edge(k % 2 == 0, float(k))
     assert len(m.edges) == 16 and m.edges[0] == (True, 984.0)   # edges 984..999
+
+
+def test_an_unconfirmed_press_expires_and_a_confirmed_one_does_not():
+    """A press that took effect without an edge expires after ``unconfirmed`` s (once); an
+    edge to pressed confirms it; a release ends it; ``unconfirmed`` 0 never expires."""
+    m = PauseMatcher(unconfirmed=2.0)
+    m.applied(True, None, 10.0)
+    assert not m.press_expired(11.9)
+    assert m.press_expired(12.0) and not m.press_expired(13.0)
+    m.applied(True, None, 20.0)
+    m.on_edge(True, 5.0)                      # the switch really is pressed
+    assert not m.press_expired(100.0)
+    m.applied(True, None, 30.0)
+    m.applied(False, None, 31.0)              # released
+    assert not m.press_expired(100.0)
+    m.applied(True, 7.0, 40.0)                # with its edge's stamp: confirmed
+    assert not m.press_expired(100.0)
+    never = PauseMatcher(unconfirmed=0.0)
+    never.applied(True, None, 0.0)
+    assert not never.press_expired(1e9)

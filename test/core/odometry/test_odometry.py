@@ -609,3 +609,15 @@ def test_config_rejects_bad_cross_terms_and_trim():
     for trim in (-0.1, 0.5):
         with pytest.raises(OdometryError, match='rigid_trim'):
             OdometryConfig(rigid_trim=trim)
+
+
+def test_half_received_frames_are_bounded():
+    """10,000 joint-angle frames whose paw switches never come: at most _MAX_PENDING wait for
+    their pair, the rest are counted dropped (the table grew by every unpaired stamp)."""
+    from aibo_gait_ros.core.odometry import estimator as mod
+    est = OdometryEstimator(OdometryConfig(odom_source='exact'))
+    p = np.array([0.0, -0.1])
+    for k in range(10_000):
+        est.add_positions(k * 0.008, p, p)
+    assert len(est._pending) == mod._MAX_PENDING
+    assert est.unpaired_frames == 10_000 - mod._MAX_PENDING
