@@ -200,7 +200,9 @@ class StampHorizon:
     the system clock the robot's stamps are mapped to. A stamp beyond it is told (at most once
     a second per kind, :class:`Warnings`) and counted in :attr:`rejected`; the caller drops the
     message before it reaches the core, so no frontier, queue or table moves. Stamps in the past
-    pass: each core orders them against its own frontiers."""
+    pass: each core orders them against its own frontiers. Under sim time before the first
+    clock message (a node restarted mid-run while the robot waits for it) nothing can be judged
+    and every stamp passes: rejecting then would drop the latched gait the node waits for."""
 
     def __init__(self, node: Node, horizon: float, warnings: 'Warnings') -> None:
         self._clock = node.get_clock()
@@ -215,8 +217,9 @@ class StampHorizon:
     def ok(self, stamp: float, what: str, extra: float = 0.0) -> bool:
         """True if ``stamp`` (s) is at most the horizon (+ ``extra``) ahead of the node clock;
         else warn that ``what`` was rejected and return False."""
-        limit = self.limit(extra)
-        if stamp <= limit:
+        now_ns = self._clock.now().nanoseconds
+        limit = now_ns * 1e-9 + self.horizon + extra
+        if stamp <= limit or (now_ns == 0 and self._clock.ros_time_is_active):
             return True
         self.rejected += 1
         self._warnings.warn(f'rejected {what} stamped {stamp:.3f} s: more than '

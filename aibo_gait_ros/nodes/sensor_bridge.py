@@ -298,8 +298,14 @@ class SensorBridge(Node):
             # The robot restarts (physics and noise reseeded) while the clock goes on
             # from where the free run left it: sim time never jumps back, and the
             # restarted robot's stamps are START_TIME + its own time in every run (the
-            # same floating-point stamps: bit-identical replays).
+            # same floating-point stamps: bit-identical replays). A first command for a later
+            # frame comes from an engine that has walked on (this bridge process restarted
+            # mid-run): the robot restarts at that frame, and the graph's sim time goes on.
             self.offset = max(START_TIME, self.last_sim_t + FRAME_DT)
+            if first_ns * 1e-9 > self.offset + FRAME_DT:
+                self.offset = first_ns * 1e-9
+                self.get_logger().info(f'the engine answers from {self.offset:.3f} s: the '
+                                       'robot restarts there (sim time goes on)')
             self.frame = self.backend.reset(commands[0])
             self.started = True
             self.held = commands[0]
@@ -346,7 +352,8 @@ class SensorBridge(Node):
         # Time sanity: the bridge's time base is the robot's own newest frame; a command for
         # a frame further ahead than the horizon is no answer to anything (and must not wait
         # in the queue)
-        if first_ns > self.last_frame_ns + self.horizon_ns:
+        first = not self.started and self.reset_on_first     # it sets the clock (_take)
+        if first_ns > self.last_frame_ns + self.horizon_ns and not first:
             self.rejected += 1
             self._warnings.warn(f'rejected a command stamped {first_ns * 1e-9:.3f} s: more than '
                                 f'{self.horizon_ns * 1e-9:g} s ahead of the robot\'s newest '

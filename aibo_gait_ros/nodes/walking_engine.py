@@ -34,6 +34,10 @@ from aibo_gait_ros.nodes.startup import WAIT_FOR_READERS, StartGate, has_readers
 
 #: what paces the engine's frames in realtime mode (see the parameter pace)
 PACES = ('sensor_batch', 'timer')
+#: a sensor batch ending this far (ns) before the newest frame answered comes from a robot that
+#: restarted behind the graph's time (see WalkingEngineNode._answer_restarted_robot)
+ROBOT_RESTART_NS = 1_000_000_000
+
 PARAMETERS = (
     EXECUTOR,
     Param('robot', 'ers7', 'the robot model (config/robots/<robot>.yaml)', choices=ROBOT_NAMES),
@@ -144,6 +148,7 @@ class WalkingEngineNode(Node):
         self.batch_frames = int(v['batch_frames'])
         self.publish_frames = bool(v['publish_frames'])
         self.answered_ns = -1                # the newest frame answered (accelerated mode)
+        self._last_targets = None            # ... and its joint targets
         # frames answered per sensor batch, counted from the batch's last frame
         self.horizon = self.batch_frames * (1 + int(v['lookahead']) if accelerated else 1)
         self.horizon_ns = -1                 # the last frame the newest sensor batch asks for
@@ -295,8 +300,20 @@ class WalkingEngineNode(Node):
             return
         if not self._future.ok(stamps[-1] * 1e-9, 'sensor_batch'):
             return
+        if self.answered_ns - stamps[-1] > ROBOT_RESTART_NS and self._last_targets is not None:
+            self._answer_restarted_robot()
+            return
         self.horizon_ns = stamps[-1] + (self.horizon - 1) * FRAME_NS
         self._answer(stamps[-1])
+
+    def _answer_restarted_robot(self) -> None:
+        """A robot whose frames lie far behind those answered: a new bridge process (its clock
+        starts at 0). It gets one command, the last targets, for the frame after the newest
+        answered, without stepping the gait: a bridge restarts its robot there on its first
+        command, so the graph's sim time goes on from where it was (every frontier of the
+        odometry, the assessor and the hold is there)."""
+        self.cmd_pub.publish(self.out_msgs.command_batch(
+            [self._last_targets], stamp=ns_to_stamp(self.answered_ns + FRAME_NS)))
 
     def _answer(self, first_ns: int) -> None:
         """Commands for frame ``first_ns`` (or the first frame after those already answered)
@@ -322,6 +339,7 @@ class WalkingEngineNode(Node):
         if not outs:
             return
         self.answered_ns = first_ns + (len(outs) - 1) * FRAME_NS
+        self._last_targets = targets[-1]
         self.cmd_pub.publish(self.out_msgs.command_batch(targets, stamp=stamps[0]))
         self.phase_pub.publish(self.out_msgs.phase_batch(outs, stamps))
         if self.frame_phase_pub is not None:

@@ -1,6 +1,7 @@
 """`aibo-gait learn` end to end: real node processes over real DDS on the simulator."""
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import signal
@@ -181,7 +182,8 @@ def _node_pid(params_file: Path) -> int | None:
     return None
 
 
-@pytest.mark.parametrize('node', ['odometry_estimator', 'fitness_assessor', 'evolution_manager'])
+@pytest.mark.parametrize('node', ['sensor_bridge', 'walking_engine', 'odometry_estimator',
+                                  'fitness_assessor', 'motion_requester', 'evolution_manager'])
 def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     """kill -9 of a node mid-run: the supervisor restarts it, the run ends with every
     evaluation told exactly once. The fitness assessor too: the engine holds sim time on its
@@ -190,16 +192,56 @@ def test_killed_node_is_restarted_and_run_finishes(tmp_path, domain_id, node):
     out = tmp_path / 'kill'
     p = learn(out, '--max-evaluations', '4', '--population-size', '4', '--no-final',
               domain_id=domain_id, wait=False)
-    _wait_rows(out, 1, p, 240.0)
-    pid = _node_pid(out / 'params' / f'{node}.yaml')
-    assert pid is not None
-    os.kill(pid, signal.SIGKILL)
-    text, _ = p.communicate(timeout=300)
+    with _ends(p):
+        _wait_rows(out, 1, p, 240.0)
+        pid = _node_pid(out / 'params' / f'{node}.yaml')
+        assert pid is not None
+        os.kill(pid, signal.SIGKILL)
+        text, _ = p.communicate(timeout=300)
     assert p.returncode == 0, text[-3000:]
     keys = [r['key'] for r in told(history(out))]
     assert len(keys) == 4 and len(set(keys)) == 4, keys
     log = (out / 'supervisor.log').read_text()
     assert f'{node} exited with code -9; restarting' in log
+
+
+@contextlib.contextmanager
+def _ends(p: subprocess.Popen):
+    """The learn run ``p`` and its nodes end with the test, also when it fails or times out
+    (a graph left running in a domain the next test leases would talk to that test's)."""
+    try:
+        yield p
+    finally:
+        if p.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)
+            p.communicate(timeout=60)
+
+
+def _run_pids(out: Path) -> list[int]:
+    return [pid for pid in (_node_pid(f) for f in (out / 'params').glob('*.yaml'))
+            if pid is not None]
+
+
+def test_kill9_of_the_cli_then_resume_has_every_evaluation_once(tmp_path, domain_id):
+    """kill -9 of aibo-gait learn itself mid-run: its nodes end with it (the supervisor's
+    parent-death signal; the manager checkpoints as it stops), and --resume finishes the budget
+    with every evaluation in the history exactly once."""
+    out = tmp_path / 'cli'
+    p = learn(out, '--max-evaluations', '5', '--population-size', '4', '--no-final',
+              domain_id=domain_id, wait=False)
+    with _ends(p):
+        _wait_rows(out, 2, p, 240.0)
+        os.kill(p.pid, signal.SIGKILL)
+        p.communicate(timeout=60)
+    deadline = time.monotonic() + 30.0
+    while _run_pids(out) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _run_pids(out), 'nodes outlived the killed CLI'
+    r = learn(out, '--resume', str(out), '--no-final', domain_id=domain_id)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    keys = [x['key'] for x in told(history(out))]
+    assert len(keys) == 5 and len(set(keys)) == 5, keys
 
 
 def test_a_bad_start_gait_is_refused_before_any_node_starts(tmp_path, domain_id):
