@@ -32,7 +32,9 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from aibo_gait_ros.core.errors import AiboGaitError
 from aibo_gait_ros.core.odometry.config import DEFAULT_ODOM_SOURCE
@@ -70,23 +72,67 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "ended, see above) instead of simulated ones")
 
 
-def _run_walks(args: argparse.Namespace) -> int:
+#: the largest seed (the simulator's noise generator takes 32-bit seeds everywhere)
+MAX_SEED = 2 ** 32 - 1
+#: the longest calibration walk, s
+MAX_SECONDS = 600.0
+
+
+@dataclass(frozen=True)
+class Checked:
+    """What ``aibo-gait calibrate-odometry`` works on, read and checked before any walk: the
+    gait (simulated walks) or the measured walks (``--walks``: labels, walks, unreadable log
+    lines), and the calibration file to write."""
+
+    gait: Any = None
+    walks: tuple[dict[str, str], list, list[str]] | None = None
+    out: Path | None = None
+
+
+def check(args: argparse.Namespace) -> Checked:
+    """Every check of ``aibo-gait calibrate-odometry`` before a walk starts: the seeds, the
+    walks' length, the gait file or the walks file and its step logs, the output folder. A
+    one-line AiboGaitError when one does not fit."""
+    from aibo_gait_ros.core.odometry.walks import load_walks
+    from aibo_gait_ros.core.paths import default_gait
+    from aibo_gait_ros.core.schema import load_gait
+    out_dir = (args.out.parent if args.out is not None else Path.cwd())
+    if args.out is not None and (args.out.is_dir() or not out_dir.is_dir()):
+        raise AiboGaitError(f'--out {args.out}: not a file in an existing folder')
+    if args.walks is not None:
+        labels, walks, problems = load_walks(args.walks)
+        gait = labels['gait'] or (args.gait.stem if args.gait else 'gait')
+        return Checked(walks=(labels, walks, problems),
+                       out=args.out or Path(f'odometry_{gait}.yaml'))
+    if not 2.0 < args.seconds <= MAX_SECONDS:
+        raise AiboGaitError(f'--seconds must be in (2, {MAX_SECONDS:g}] (1 s is skipped), got '
+                            f'{args.seconds:g}')
+    bad = [s for s in args.seeds if not 0 <= s <= MAX_SEED]
+    if bad:
+        raise AiboGaitError(f'--seeds must be in [0, {MAX_SEED}], got {bad[0]}')
+    if len(set(args.seeds)) != len(args.seeds) or len(args.seeds) > 100:
+        raise AiboGaitError('--seeds must be at most 100 different seeds')
+    gait = load_gait(args.gait or default_gait(args.robot))
+    return Checked(gait=gait, out=args.out or Path(f'odometry_{gait.gait_id}.yaml'))
+
+
+def _run_walks(args: argparse.Namespace, checked: Checked) -> int:
     import numpy as np
 
     from aibo_gait_ros.core.odometry.calibration import save_calibration
     from aibo_gait_ros.core.odometry.pose import linear_calibration
-    from aibo_gait_ros.core.odometry.walks import calibrate_from_walks, load_walks, walk_samples
+    from aibo_gait_ros.core.odometry.walks import calibrate_from_walks, walk_samples
+    labels, walks, problems = checked.walks  # type: ignore[misc]
+    for line in problems:
+        print(f'aibo-gait calibrate-odometry: {line}', file=sys.stderr)
     try:
-        labels, walks, problems = load_walks(args.walks)
-        for line in problems:
-            print(f'aibo-gait calibrate-odometry: {line}', file=sys.stderr)
         robot = labels['robot'] or args.robot
         gait = labels['gait'] or (args.gait.stem if args.gait else 'gait')
         cal = calibrate_from_walks(walks, robot=robot, gait=gait, odom_source=args.odom_source,
                                    heading_source=args.heading_source, cross=args.cross,
                                    table=args.table,
                                    truth=f'{len(walks)} measured walks ({args.walks.name})')
-        out = save_calibration(cal, args.out or Path(f'odometry_{gait}.yaml'))
+        out = save_calibration(cal, checked.out)  # type: ignore[arg-type]
     except AiboGaitError as exc:
         print(f'aibo-gait calibrate-odometry: {exc}', file=sys.stderr)
         return 2
@@ -108,23 +154,22 @@ def _run_walks(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        checked = check(args)
+    except AiboGaitError as exc:
+        print(f'aibo-gait calibrate-odometry: {exc}', file=sys.stderr)
+        return 2
     if args.walks is not None:
-        return _run_walks(args)
+        return _run_walks(args, checked)
     from aibo_gait_ros.bench.odometry import evaluate_trial
     from aibo_gait_ros.core.odometry.calibration import MOTIONS, save_calibration
-    from aibo_gait_ros.core.paths import default_gait
-    from aibo_gait_ros.core.schema import load_gait
     from aibo_gait_ros.core.trial.calibration import calibrate, calibration_walks
-    if not args.seconds > 2.0:
-        print('aibo-gait calibrate-odometry: --seconds must be > 2 (1 s is skipped)',
-              file=sys.stderr)
-        return 2
+    gait = checked.gait
     try:
-        gait = load_gait(args.gait or default_gait(args.robot))
         cal = calibrate(args.robot, gait, seeds=args.seeds, seconds=args.seconds,
                         odom_source=args.odom_source, heading_source=args.heading_source,
                         cross=args.cross, table=args.table)
-        out = save_calibration(cal, args.out or Path(f'odometry_{gait.gait_id}.yaml'))
+        out = save_calibration(cal, checked.out)  # type: ignore[arg-type]
         held = next(s for s in range(0, 1000) if s not in args.seeds)
         checks = calibration_walks(args.robot, gait, seeds=[held], seconds=args.seconds)
     except AiboGaitError as exc:

@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 
-from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.core.errors import AiboGaitError, file_error, load_json, one_line, shown
+from aibo_gait_ros.core.evolution.run_files import CHECKPOINT, check_resumable
+from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.learn.options import LearnOptions, add_arguments as add_learn_options
 from aibo_gait_ros.learn.options import OPTIONS_FILE, from_arguments, from_saved
 
@@ -46,8 +47,8 @@ def refuse_changed_options(args: argparse.Namespace, saved: dict, path: Path) ->
         if given != f.default and given != saved[f.name]:
             flag = '--' + f.name.replace('_', '-')
             raise AiboGaitError(f'--resume continues the run in {path.parent} with its own '
-                                f'options: {flag} {given} differs from its {saved[f.name]!r} '
-                                f'(start a new run for other options)')
+                                f'options: {flag} {given} differs from its '
+                                f'{shown(saved[f.name])} (start a new run for other options)')
 
 
 def options(args: argparse.Namespace) -> LearnOptions:
@@ -57,14 +58,11 @@ def options(args: argparse.Namespace) -> LearnOptions:
         if args.resume is not None:
             out = args.resume.resolve()
             saved = out / OPTIONS_FILE
-            try:
-                data = json.loads(saved.read_text())
-            except FileNotFoundError:
-                raise AiboGaitError(f'{saved} not found: not a learn results folder') from None
-            except (OSError, ValueError) as exc:
-                raise AiboGaitError(f'{saved}: unreadable ({exc})') from None
+            if not saved.exists():
+                raise AiboGaitError(f'{saved} not found: not a learn results folder')
+            data = load_json(saved, AiboGaitError, 'learn options file')
             if not isinstance(data, dict):
-                raise AiboGaitError(f'{saved}: not a JSON object')
+                raise file_error(AiboGaitError, saved, 'not a JSON object')
             override = {'resume': True, 'out_dir': str(out)}
             refuse_changed_options(args, data, saved)
             if args.max_evaluations != LearnOptions.max_evaluations:
@@ -74,24 +72,39 @@ def options(args: argparse.Namespace) -> LearnOptions:
             try:
                 return from_saved(data, **override)
             except (TypeError, ValueError) as exc:
-                raise AiboGaitError(f'{saved}: {exc}') from None
+                raise file_error(AiboGaitError, saved, str(exc)) from None
         opts = from_arguments(
             args, out_dir=str(Path(args.out_dir).resolve()) if args.out_dir else '',
             initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '')
     except ValueError as exc:
-        raise AiboGaitError(str(exc)) from None
+        raise AiboGaitError(one_line(str(exc))) from None
     out = Path(opts.out_dir).resolve()
-    if (out / 'checkpoint.json').exists():
+    if (out / CHECKPOINT).exists():
         raise AiboGaitError(f'{out} holds a run already; use --resume {out}')
+    return opts
+
+
+def check(args: argparse.Namespace) -> LearnOptions:
+    """Every check of ``aibo-gait learn`` before a node starts, changing nothing: the options
+    (:func:`options`), the start gait, a resumed run's checkpoint and history
+    (core.evolution.run_files.check_resumable), and the DDS domain a part needs. The run's
+    options, or a one-line AiboGaitError."""
+    opts = options(args)
+    if opts.initial_gait:
+        try:
+            load_gait(opts.initial_gait)
+        except AiboGaitError as exc:
+            raise AiboGaitError(f'--initial-gait: {exc}') from None
+    if opts.resume and (Path(opts.out_dir) / CHECKPOINT).exists():
+        check_resumable(opts.out_dir)
+    if opts.part != 'all' and 'ROS_DOMAIN_ID' in getattr(args, 'dds_picked', ()):
+        raise AiboGaitError(f'--part {opts.part} needs ROS_DOMAIN_ID set, the same on every '
+                            'machine of the run: without it each aibo-gait picks a domain of '
+                            'its own and the parts never meet')
     return opts
 
 
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.learn.run import learn
-    opts = options(args)
-    picked = args.dds_picked
-    if opts.part != 'all' and 'ROS_DOMAIN_ID' in picked:
-        raise AiboGaitError(f'--part {opts.part} needs ROS_DOMAIN_ID set, the same on every '
-                            'machine of the run: without it each aibo-gait picks a domain of '
-                            'its own and the parts never meet')
-    return learn(opts, picked=picked)
+    opts = check(args)
+    return learn(opts, picked=args.dds_picked)

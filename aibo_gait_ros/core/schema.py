@@ -16,7 +16,13 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
-from aibo_gait_ros.core.errors import GaitParameterError
+from aibo_gait_ros.core.errors import (
+    GaitParameterError,
+    file_error,
+    load_yaml,
+    shown,
+    write_atomic,
+)
 from aibo_gait_ros.core.paths import config_dir
 
 __all__ = [
@@ -98,6 +104,8 @@ class GaitSet:
 
 
 def _parse_schema(data: Mapping[str, Any], source: str) -> GaitSchema:
+    if not isinstance(data, Mapping) or not isinstance(data.get('parameters'), list):
+        raise GaitParameterError(f'{source}: a schema needs a "parameters" list')
     try:
         specs = tuple(
             ParameterSpec(name=str(p['name']), unit=str(p['unit']), lower=float(p['lower']),
@@ -105,8 +113,8 @@ def _parse_schema(data: Mapping[str, Any], source: str) -> GaitSchema:
                           meaning=str(p['meaning']))
             for p in data['parameters'])
         ref = float(data['body_shift_reference_mm'])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise GaitParameterError(f'{source}: malformed schema entry ({exc!r})') from None
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise GaitParameterError(f'{source}: malformed schema entry ({shown(exc)})') from None
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         raise GaitParameterError(f'{source}: duplicate parameter names')
@@ -120,8 +128,7 @@ def _parse_schema(data: Mapping[str, Any], source: str) -> GaitSchema:
 
 @lru_cache(maxsize=8)
 def _load_schema_cached(path: str) -> GaitSchema:
-    with open(path, encoding='utf-8') as f:
-        return _parse_schema(yaml.safe_load(f), path)
+    return _parse_schema(load_yaml(path, GaitParameterError, 'gait-parameter schema'), path)
 
 
 def load_schema(path: str | Path | None = None) -> GaitSchema:
@@ -143,8 +150,8 @@ def validate_gait(values: Mapping[str, Any], schema: GaitSchema | None = None, *
                                  f'got {type(values).__name__}')
     unknown = [k for k in values if k not in schema.names]
     if unknown:
-        raise GaitParameterError(f'{source}: unknown parameter {unknown[0]!r} '
-                                 f'(value {values[unknown[0]]!r})')
+        raise GaitParameterError(f'{source}: unknown parameter {shown(unknown[0])} '
+                                 f'(value {shown(values[unknown[0]])})')
     out: dict[str, float] = {}
     for spec in schema.specs:
         if spec.name not in values:
@@ -155,9 +162,9 @@ def validate_gait(values: Mapping[str, Any], schema: GaitSchema | None = None, *
                                      f'got {raw!r}')
         try:
             v = float(raw)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise GaitParameterError(f'{source}: parameter {spec.name!r} must be a number, '
-                                     f'got {raw!r}') from None
+                                     f'got {shown(raw)}') from None
         if not math.isfinite(v):
             raise GaitParameterError(f'{source}: parameter {spec.name!r} is not finite ({v})')
         if not (spec.lower <= v <= spec.upper):
@@ -188,18 +195,18 @@ def load_gait(path: str | Path, schema: GaitSchema | None = None) -> GaitSet:
     reports the file's stem").
     """
     p = Path(path)
-    try:
-        with open(p, encoding='utf-8') as f:
-            data = yaml.safe_load(f)
-    except OSError as exc:
-        raise GaitParameterError(f'{p}: cannot read gait file ({exc.strerror})') from None
-    except yaml.YAMLError as exc:
-        raise GaitParameterError(f'{p}: not valid YAML ({exc})') from None
+    data = load_yaml(p, GaitParameterError, 'gait file')
     if not isinstance(data, Mapping) or 'parameters' not in data:
-        raise GaitParameterError(f'{p}: a gait file needs a "parameters" mapping')
+        raise file_error(GaitParameterError, p, 'a gait file needs a "parameters" mapping')
     values = validate_gait(data['parameters'], schema, source=str(p))
+    robot = data.get('robot')
+    if robot is not None and not isinstance(robot, str):
+        raise file_error(GaitParameterError, p, f'robot must be a robot name, got {shown(robot)}')
     meta = {k: v for k, v in data.items() if k not in ('parameters', 'gait_id', 'robot')}
-    return GaitSet(gait_id=p.stem, values=values, robot=data.get('robot'), metadata=meta)
+    bad = [k for k in meta if not isinstance(k, str)]
+    if bad:
+        raise file_error(GaitParameterError, p, f'key {shown(bad[0])} is not a name')
+    return GaitSet(gait_id=p.stem, values=values, robot=robot, metadata=meta)
 
 
 def save_gait(gait: GaitSet, path: str | Path, *, comment: str = '',
@@ -215,7 +222,5 @@ def save_gait(gait: GaitSet, path: str | Path, *, comment: str = '',
     doc.update({k: v for k, v in gait.metadata.items()})
     doc['parameters'] = {n: float(values[n]) for n in schema.names}
     text = '\n'.join(lines + [yaml.safe_dump(doc, sort_keys=False)])
-    tmp = p.with_name(p.name + '.tmp')
-    tmp.write_text(text, encoding='utf-8')
-    tmp.replace(p)
+    write_atomic(p, text)
     return p

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from aibo_gait_ros.core.bridge.pacing import CLOCK_MODES
+from aibo_gait_ros.core.errors import check_field_types, shown
 from aibo_gait_ros.core.evolution.registry import OPTIMIZERS
 from aibo_gait_ros.core.fitness.config import FITNESS_ODOMETRY, fitness_odometry_for
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
@@ -39,6 +40,14 @@ def part_robot(part: str) -> int | None:
     if part.startswith('robot') and digits.isdigit() and not digits.startswith('0'):
         return int(digits)
     return None
+
+
+#: the ranges of the integer options: a budget, a population or a number of robots past these
+#: is a typing slip, and a seed must fit the nodes' 64-bit parameters (the bridge's is
+#: seed × 1000 + k)
+INT_RANGES = {'max_evaluations': (1, 10 ** 9), 'robots': (1, 64), 'population_size': (1, 10_000),
+              'batch_frames': (1, 16), 'restart_every': (0, 10 ** 6), 'final_repeats': (1, 100),
+              'seed': (0, 2 ** 32 - 1)}
 
 
 def _opt(default: Any, help: str, *, choices: tuple = (), launch: bool = True,
@@ -106,24 +115,25 @@ class LearnOptions:
                      'leaves before)', metavar='PART')
 
     def __post_init__(self) -> None:
+        check_field_types(self, ValueError)
         for f in dataclasses.fields(self):
             choices = f.metadata['choices']
             if choices and getattr(self, f.name) not in choices:
                 names = ', '.join(repr(c) if not c else c for c in choices)
                 raise ValueError(f'{f.name} must be one of {names}, '
-                                 f'got {getattr(self, f.name)!r}')
-        for name, low in (('max_evaluations', 1), ('robots', 1), ('population_size', 1),
-                          ('batch_frames', 1),
-                          ('restart_every', 0), ('final_repeats', 1), ('seed', 0)):
+                                 f'got {shown(getattr(self, f.name))}')
+            if isinstance(getattr(self, f.name), str) and '\0' in getattr(self, f.name):
+                raise ValueError(f'{f.name} must not hold a NUL character')
+        for name, (low, high) in INT_RANGES.items():
             if getattr(self, name) < low:
                 raise ValueError(f'{name} must be >= {low}, got {getattr(self, name)}')
+            if getattr(self, name) > high:
+                raise ValueError(f'{name} must be <= {high}, got {getattr(self, name)}')
         k = part_robot(self.part)
         if self.part not in PARTS and not (k is not None and k <= self.robots):
             each = 'robot1' if self.robots == 1 else f'robot1..robot{self.robots}'
             raise ValueError(f'part must be all, manager, robots or {each} (robots is '
-                             f'{self.robots}), got {self.part!r}')
-        if self.batch_frames > 16:
-            raise ValueError(f'batch_frames must be <= 16, got {self.batch_frames}')
+                             f'{self.robots}), got {shown(self.part)}')
         if not 0.0 <= self.handoff_delay <= 60.0:
             raise ValueError(f'handoff_delay must be in [0, 60] s, got {self.handoff_delay}')
         if not self.fitness_odometry:
@@ -188,16 +198,33 @@ def from_launch(values: Mapping[str, str]) -> LearnOptions:
             continue
         text = str(values[f.name])
         kind = str(f.type)
-        kw[f.name] = (text.lower() in ('1', 'true', 'yes', 'on') if kind == 'bool' else
-                      int(text) if kind == 'int' else float(text) if kind == 'float' else text)
+        try:
+            if kind == 'bool':
+                if text.lower() not in TRUE + FALSE:
+                    raise ValueError
+                kw[f.name] = text.lower() in TRUE
+            else:
+                kw[f.name] = int(text) if kind == 'int' else float(text) if kind == 'float' \
+                    else text
+        except ValueError:
+            what = {'bool': 'true or false', 'int': 'an integer', 'float': 'a number'}[kind]
+            raise ValueError(f'{f.name} must be {what}, got {shown(text)}') from None
     return LearnOptions(**kw)
+
+
+#: the launch arguments' words for a boolean option
+TRUE = ('1', 'true', 'yes', 'on')
+FALSE = ('0', 'false', 'no', 'off')
 
 
 def from_saved(data: Mapping[str, Any], **override: Any) -> LearnOptions:
     """The options a results folder's ``learn.json`` holds (``override`` wins); an unknown key
     is a ValueError naming it."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f'the options must be a JSON object, got {type(data).__name__}')
     names = {f.name for f in dataclasses.fields(LearnOptions)}
-    unknown = sorted(set(data) - names)
+    unknown = sorted((k for k in data if k not in names), key=str)
     if unknown:
-        raise ValueError(f'unknown option {unknown[0]!r} (known: {", ".join(sorted(names))})')
+        raise ValueError(f'unknown option {shown(unknown[0])} (known: '
+                         f'{", ".join(sorted(names))})')
     return LearnOptions(**{**data, **override})

@@ -17,6 +17,11 @@ File format (``config/gait_tables/*.yaml``)::
     sharpness: 4.0
     entries:
       - {name: forward, direction: [1, 0, 0], gait: ers7_initial.yaml, overrides: {...}}
+
+``gait`` names a file in ``config/gaits/`` (or an absolute path); ``overrides`` replace some of
+its parameters (schema names only); ``prior`` (default 1) weighs the entry. The reference speeds
+lie in [0.001, 100] and ``sharpness`` in [0, 100]; an unknown key, a zero reference, a zero
+direction or an override the schema does not know is a one-line error naming the file.
 """
 from __future__ import annotations
 
@@ -25,11 +30,22 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 
-from aibo_gait_ros.core.errors import GaitParameterError
+from aibo_gait_ros.core.errors import (
+    GaitParameterError,
+    file_error,
+    load_yaml,
+    number,
+    shown,
+)
 from aibo_gait_ros.core.paths import config_dir
-from aibo_gait_ros.core.schema import GaitSet, gait_from_array, load_gait, load_schema
+from aibo_gait_ros.core.schema import (
+    GaitSet,
+    gait_from_array,
+    load_gait,
+    load_schema,
+    validate_gait,
+)
 
 __all__ = ['GaitTable', 'TableEntry', 'load_gait_table']
 
@@ -89,35 +105,89 @@ class GaitTable:
         return gait_from_array(genes, self.table_id)
 
 
-def _entry(raw: Mapping[str, Any], base_dir: Path, source: str) -> TableEntry:
+#: the keys of a table file and of one of its entries
+TABLE_KEYS = ('table_id', 'robot', 'reference', 'sharpness', 'entries')
+ENTRY_KEYS = ('name', 'direction', 'gait', 'overrides', 'prior')
+#: the reference speeds' range (m/s, m/s, rad/s): a request is divided by them
+REFERENCE_RANGE = (1e-3, 100.0)
+#: the sharpness κ's range: exp(κ · s·d̂) stays finite for |s·d̂| <= 1
+SHARPNESS_RANGE = (0.0, 100.0)
+
+
+def _unknown(keys: Any, known: tuple[str, ...], where: str, source: Path) -> None:
+    extra = [k for k in keys if k not in known]
+    if extra:
+        raise file_error(GaitParameterError, source, f'{where}unknown key {shown(extra[0])} '
+                                                     f'(known: {", ".join(known)})')
+
+
+def _number(value: Any, what: str, low: float, high: float, source: Path) -> float:
     try:
-        name = str(raw['name'])
-        gait_path = base_dir / str(raw['gait'])
-        direction = np.array([float(v) for v in raw['direction']])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise GaitParameterError(f'{source}: malformed entry ({exc!r})') from None
-    gait = load_gait(gait_path)
+        v = number(value, what)
+    except ValueError as exc:
+        raise file_error(GaitParameterError, source, str(exc)) from None
+    if not low <= v <= high:
+        raise file_error(GaitParameterError, source, f'{what} must be in [{low:g}, {high:g}], '
+                                                     f'got {v:g}')
+    return v
+
+
+def _entry(raw: Any, k: int, base_dir: Path, source: Path) -> TableEntry:
+    if not isinstance(raw, Mapping):
+        raise file_error(GaitParameterError, source, f'entry {k} must be a mapping, got '
+                                                     f'{shown(raw)}')
+    where = f'entry {k}: '
+    _unknown(raw, ENTRY_KEYS, where, source)
+    for key in ('name', 'direction', 'gait'):
+        if key not in raw:
+            raise file_error(GaitParameterError, source, f'{where}needs {key!r}')
+    name, gait_name = raw['name'], raw['gait']
+    if not isinstance(name, str) or not isinstance(gait_name, str) or not gait_name:
+        raise file_error(GaitParameterError, source, f'{where}name and gait must be strings')
+    where = f'entry {name!r}: ' if name.isprintable() else where
+    d = raw['direction']
+    if not isinstance(d, list) or len(d) != 3:
+        raise file_error(GaitParameterError, source, f'{where}direction must be [x, y, theta], '
+                                                     f'got {shown(d)}')
+    direction = np.array([_number(v, f'{where}direction', -1e6, 1e6, source) for v in d])
+    if not np.any(direction):
+        raise file_error(GaitParameterError, source, f'{where}needs a non-zero direction '
+                                                     f'(x, y, theta)')
+    prior = _number(raw.get('prior', 1.0), f'{where}prior', 1e-6, 1e6, source)
+    gait = load_gait(base_dir / gait_name)
     overrides = raw.get('overrides') or {}
+    if not isinstance(overrides, Mapping):
+        raise file_error(GaitParameterError, source, f'{where}overrides must be a mapping of '
+                                                     f'parameter names to values')
     if overrides:
-        values = dict(gait.values)
-        values.update({str(k): float(v) for k, v in overrides.items()})
-        gait = gait_from_array([values[n] for n in load_schema().names], f'{gait.gait_id}+{name}')
-    return TableEntry(name=name, gait=gait, direction=direction,
-                      prior=float(raw.get('prior', 1.0)))
+        schema = load_schema()
+        _unknown(overrides, schema.names, f'{where}overrides: ', source)
+        values = {**gait.values, **overrides}
+        checked = validate_gait(values, schema, source=f'{source}: {where}overrides')
+        gait = gait_from_array([checked[n] for n in schema.names], f'{gait.gait_id}+{name}')
+    return TableEntry(name=name, gait=gait, direction=direction, prior=prior)
 
 
 def load_gait_table(path: str | Path | None = None) -> GaitTable:
-    """Read a gait table file (default ``config/gait_tables/ers7_default.yaml``)."""
+    """Read a gait table file (default ``config/gait_tables/ers7_default.yaml``); a file that
+    does not fit the format (module docstring) is a one-line :class:`GaitParameterError`."""
     p = Path(path) if path is not None else config_dir() / 'gait_tables' / 'ers7_default.yaml'
-    try:
-        data = yaml.safe_load(p.read_text(encoding='utf-8'))
-    except OSError as exc:
-        raise GaitParameterError(f'{p}: cannot read gait table ({exc.strerror})') from None
-    if not isinstance(data, Mapping) or 'entries' not in data:
-        raise GaitParameterError(f'{p}: a gait table needs "entries"')
+    data = load_yaml(p, GaitParameterError, 'gait table')
+    if not isinstance(data, Mapping) or not isinstance(data.get('entries'), list) \
+            or not data['entries']:
+        raise file_error(GaitParameterError, p, 'a gait table needs a non-empty "entries" list')
+    _unknown(data, TABLE_KEYS, '', p)
     gait_dir = config_dir() / 'gaits'
-    entries = [_entry(e, gait_dir, str(p)) for e in data['entries']]
+    entries = [_entry(e, k, gait_dir, p) for k, e in enumerate(data['entries'], 1)]
     ref = data.get('reference', {})
-    reference = (float(ref.get('x', 0.3)), float(ref.get('y', 0.15)), float(ref.get('theta', 1.5)))
-    return GaitTable(str(data.get('table_id', p.stem)), entries, reference=reference,
-                     sharpness=float(data.get('sharpness', 4.0)))
+    if not isinstance(ref, Mapping):
+        raise file_error(GaitParameterError, p, 'reference must map x, y, theta to speeds')
+    _unknown(ref, ('x', 'y', 'theta'), 'reference: ', p)
+    reference = tuple(_number(ref.get(a, dflt), f'reference {a}', *REFERENCE_RANGE, p)
+                      for a, dflt in (('x', 0.3), ('y', 0.15), ('theta', 1.5)))
+    table_id = data.get('table_id', p.stem)
+    if not isinstance(table_id, str) or not table_id:
+        raise file_error(GaitParameterError, p, f'table_id must be a name, got {shown(table_id)}')
+    return GaitTable(table_id, entries, reference=reference,  # type: ignore[arg-type]
+                     sharpness=_number(data.get('sharpness', 4.0), 'sharpness',
+                                       *SHARPNESS_RANGE, p))

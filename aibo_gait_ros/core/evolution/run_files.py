@@ -12,11 +12,18 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from aibo_gait_ros.core.errors import (
+    AiboGaitError,
     GaitParameterError,
     ManagerError,
+    file_error,
+    load_json,
+    read_bytes,
+    shown,
+    write_atomic,
 )
 from aibo_gait_ros.core.evolution.asktell import OptimizerResult
 from aibo_gait_ros.core.evolution.manager import EvolutionManager
+from aibo_gait_ros.core.evolution.registry import optimizer_from_state
 from aibo_gait_ros.core.schema import (
     GaitSchema,
     gait_from_array,
@@ -27,6 +34,9 @@ from aibo_gait_ros.core.schema import (
 
 CHECKPOINT = 'checkpoint.json'
 HISTORY = 'history.csv'
+#: write_atomic (core.errors) is the one atomic writer of every file of a run
+__all__ = ['CHECKPOINT', 'HISTORY', 'BEST_GAIT', 'CHECKPOINT_KEYS', 'RunFiles', 'history_columns',
+           'read_history', 'told', 'seed_genes', 'check_resumable', 'write_atomic']
 #: the top-level keys of checkpoint.json
 CHECKPOINT_KEYS = ('manager', 'optimizer', 'history_bytes')
 BEST_GAIT = 'best_gait.yaml'
@@ -44,42 +54,69 @@ def history_columns(gene_names: Sequence[str]) -> list[str]:
              'evaluations', 'best_fitness'] + list(gene_names))
 
 
-def read_history(path: Path) -> list[dict[str, str]]:
+#: history.csv's columns that hold text; every other one holds a number ('' where none)
+TEXT_COLUMNS = ('gait_id', 'robot', 'key', 'outcome', 'status')
+#: history.csv's columns that hold whole numbers
+INT_COLUMNS = ('generation', 'index', 'repeat', 'attempt', 'steps_assessed', 'evaluations')
+
+
+def _history_error(path: Path, what: str) -> ManagerError:
+    return file_error(ManagerError, path, f'not a history of this package: {what}')
+
+
+def read_history(path: Path, *, size: int | None = None) -> list[dict[str, str]]:
     """``history.csv``'s rows as dicts of strings ([] before it exists): the one reader of the
-    file, for the manager, ``aibo-gait learn``, the report and the benchmarks."""
-    if not Path(path).is_file():
+    file, for the manager, ``aibo-gait learn``, the report and the benchmarks. ``size``: only
+    the file's first ``size`` bytes (what a checkpoint records). A last line without its
+    newline (a row being written) is left out. A file that is not a history (not UTF-8 text,
+    its header not :func:`history_columns`' own, a row with another number of fields, a number
+    column holding something else) is a one-line :class:`ManagerError`."""
+    path = Path(path)
+    if not path.is_file():
         return []
-    with open(path, newline='', encoding='utf-8') as f:
-        return list(csv.DictReader(f))
+    data = read_bytes(path, ManagerError, 'history')
+    if size is not None:
+        data = data[:size]
+    data = data[:data.rfind(b'\n') + 1]
+    try:
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise _history_error(path, f'not UTF-8 text (byte {exc.start})') from None
+    if '\0' in text:
+        raise _history_error(path, f'a NUL character (byte {text.index(chr(0))})')
+    reader = csv.reader(io.StringIO(text, newline=''))
+    try:
+        rows = list(reader)
+    except csv.Error as exc:
+        raise _history_error(path, f'line {reader.line_num}: {exc}') from None
+    if not rows:
+        return []
+    header, fixed = rows[0], history_columns(())
+    if header[:len(fixed)] != fixed or len(set(header)) != len(header):
+        raise _history_error(path, f'its header is not {",".join(fixed[:3])},... followed by '
+                                   f'the gene names')
+    out = []
+    for n, row in enumerate(rows[1:], 2):
+        if len(row) != len(header):
+            raise _history_error(path, f'line {n} has {len(row)} fields, the header '
+                                       f'{len(header)}')
+        rec = dict(zip(header, row))
+        for name, value in rec.items():
+            if name in TEXT_COLUMNS or value == '':
+                continue
+            try:
+                int(value) if name in INT_COLUMNS else float(value)
+            except ValueError:
+                raise _history_error(path, f'line {n}: {name} is {shown(value)}, not '
+                                           f'{"an integer" if name in INT_COLUMNS else "a number"}'
+                                     ) from None
+        out.append(rec)
+    return out
 
 
 def told(rows: list[dict[str, str]]) -> list[dict[str, str]]:
     """The evaluations that were told to the optimizer (re-queued attempts excluded)."""
     return [r for r in rows if r.get('outcome') in ('told', 'floor')]
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically: temporary file, fsync, os.replace, fsync dir."""
-    tmp = path.with_name(path.name + '.tmp')
-    with open(tmp, 'w', encoding='utf-8') as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
 
 
 @dataclass
@@ -135,22 +172,24 @@ class RunFiles:
     def load_checkpoint(self) -> dict[str, Any]:
         """The checkpoint, checked for its shape and against ``history.csv``; nothing is
         changed (:meth:`cut_history` does that once the run has been restored from it)."""
-        try:
-            data = json.loads(self.checkpoint_path.read_text(encoding='utf-8'))
-        except (OSError, ValueError) as exc:
-            raise ManagerError(f'{self.checkpoint_path}: cannot read the checkpoint ({exc})') from None
+        data = load_json(self.checkpoint_path, ManagerError, 'checkpoint')
         if not isinstance(data, dict) or not all(k in data for k in CHECKPOINT_KEYS):
-            have = sorted(data) if isinstance(data, dict) else type(data).__name__
-            raise ManagerError(f'{self.checkpoint_path}: not a checkpoint of this package (needs '
-                               f'{", ".join(CHECKPOINT_KEYS)}; has {have})')
+            have = shown(sorted(data), 120) if isinstance(data, dict) else type(data).__name__
+            raise file_error(ManagerError, self.checkpoint_path, f'not a checkpoint of this '
+                             f'package (needs {", ".join(CHECKPOINT_KEYS)}; has {have})')
         size = data['history_bytes']
         header = len((','.join(history_columns(self.gene_names)) + '\n').encode('utf-8'))
         if not isinstance(size, int) or isinstance(size, bool) or size < header:
-            raise ManagerError(f'{self.checkpoint_path}: history_bytes must be an integer of at '
-                               f'least the header\'s {header} bytes, got {size!r}')
+            raise file_error(ManagerError, self.checkpoint_path, f'history_bytes must be an '
+                             f'integer of at least the header\'s {header} bytes, got {shown(size)}')
         if not self.history_path.is_file() or self.history_path.stat().st_size < size:
             raise ManagerError(f'{self.history_path} is missing or shorter than the checkpoint '
                                f'records ({size} bytes)')
+        head = read_bytes(self.history_path, ManagerError, 'history')[:header]
+        if head != (','.join(history_columns(self.gene_names)) + '\n').encode('utf-8'):
+            raise file_error(ManagerError, self.history_path, 'its header is not the one of '
+                             'this run (history_columns of the schema\'s genes)')
+        read_history(self.history_path, size=size)
         return data
 
     def cut_history(self, data: Mapping[str, Any]) -> None:
@@ -205,8 +244,16 @@ def seed_genes(seed_from: str | Path, schema: GaitSchema | None = None) -> tuple
                     if r['outcome'] == 'told' and r['fitness']]
             if not rows:
                 raise ManagerError(f'{p}: no told evaluation in {HISTORY} to seed from')
+            missing = [n for n in schema.names if n not in rows[0]]
+            if missing:
+                raise file_error(ManagerError, p / HISTORY, f'no column for gene {missing[0]!r}')
             best = max(rows, key=lambda r: float(r['fitness']))
-            genes = np.array([float(best[n]) for n in schema.names])
+            try:
+                genes = np.array([float(best[n]) for n in schema.names])
+                gait_from_array(schema.clip(genes), 'seed', schema)
+            except (ValueError, GaitParameterError) as exc:
+                raise file_error(ManagerError, p / HISTORY, f'row {best["gait_id"]!r}: '
+                                 f'{exc}') from None
             return schema.clip(genes), f'{p / HISTORY}:{best["gait_id"]}'
         else:
             raise ManagerError(f'{p}: neither {BEST_GAIT} nor {HISTORY} to seed from')
@@ -215,3 +262,22 @@ def seed_genes(seed_from: str | Path, schema: GaitSchema | None = None) -> tuple
     except GaitParameterError as exc:
         raise ManagerError(f'cannot seed from {p}: {exc}') from None
     return gait.as_array(schema), str(p)
+
+
+def check_resumable(directory: str | Path, schema: GaitSchema | None = None) -> dict[str, Any]:
+    """What resuming the run in ``directory`` reads, checked without changing a byte: the
+    checkpoint's shape, ``history.csv`` up to the length it records, and the optimizer's and
+    the manager's state restored in memory. Returns the checkpoint; anything wrong is a
+    one-line :class:`ManagerError` naming the file."""
+    schema = schema or load_schema()
+    files = RunFiles(Path(directory), schema.names)
+    data = files.load_checkpoint()
+    try:
+        EvolutionManager.from_checkpoint(data, optimizer_from_state(data['optimizer']))
+    except AiboGaitError as exc:
+        raise file_error(ManagerError, files.checkpoint_path, str(exc)) from None
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ArithmeticError,
+            RecursionError) as exc:
+        raise file_error(ManagerError, files.checkpoint_path, f'damaged checkpoint '
+                         f'({type(exc).__name__}: {exc})') from None
+    return data

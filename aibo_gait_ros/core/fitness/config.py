@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aibo_gait_ros.core.errors import FitnessError
+from aibo_gait_ros.core.errors import FitnessError, check_field_types
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT
 
@@ -96,6 +96,7 @@ class FitnessConfig:
     sensor_timeout: float = 2.0   # s of steady time without step_phase or IMU samples
 
     def __post_init__(self) -> None:
+        check_field_types(self, FitnessError)
         if self.fitness_odometry not in ODOMETRY_SOURCES:
             raise FitnessError(f'fitness_odometry must be one of {", ".join(ODOMETRY_SOURCES)}, '
                                f'got {self.fitness_odometry!r}')
@@ -105,8 +106,10 @@ class FitnessConfig:
                      'fall_time', 'fall_filter', 'sensor_timeout'):
             if getattr(self, name) < 0:
                 raise FitnessError(f'{name} must be >= 0')
-        if not self.frame_dt > 0:
-            raise FitnessError('frame_dt must be > 0')
+        if not self.frame_dt > 0 or self.max_gap_frames < 1.0:
+            raise FitnessError('frame_dt must be > 0 and max_gap_frames >= 1')
+        if not 0.0 < self.fall_tilt <= math.pi:
+            raise FitnessError(f'fall_tilt must be in (0, pi] rad, got {self.fall_tilt}')
 
     def too_slow(self, requested: np.ndarray) -> bool:
         """Whether a request (as asked) is too slow to judge a gait."""

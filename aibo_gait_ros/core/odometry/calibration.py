@@ -23,12 +23,20 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Iterable
 
 import numpy as np
 import yaml
 
-from aibo_gait_ros.core.errors import OdometryError
+from aibo_gait_ros.core.errors import (
+    OdometryError,
+    file_error,
+    load_yaml,
+    number,
+    one_line,
+    shown,
+    write_atomic,
+)
 from aibo_gait_ros.core.odometry.config import DEFAULT_ODOM_SOURCE, OdometryConfig
 from aibo_gait_ros.core.odometry.pose import calibrated_twist, linear_calibration
 
@@ -201,7 +209,7 @@ def _slip_table(cal: OdometryCalibration, samples: dict[str, np.ndarray], walk: 
 
 
 def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
-    """Write ``cal`` as YAML (units in the keys' comments of the file header)."""
+    """Write ``cal`` as YAML (units in the keys' comments of the file header), atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {'robot': cal.robot, 'gait': cal.gait, 'odom_source': cal.odom_source,
@@ -222,62 +230,98 @@ def save_calibration(cal: OdometryCalibration, path: str | Path) -> Path:
               '# slip_width: the kernel widths over the request; twist_variance: (m/s)^2,\n'
               '# (m/s)^2, (rad/s)^2 of a calibrated step. Load with the odometry_estimator\n'
               '# parameter calibration_file.\n')
-    path.write_text(header + yaml.safe_dump(data, sort_keys=False))
+    write_atomic(path, header + yaml.safe_dump(data, sort_keys=False))
     return path
 
 
-def _number(v: Any, path: Path) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        raise OdometryError(f'{path}: executed_turn_gain must be a number, got {v!r}') from None
+#: the keys of a calibration file (save_calibration writes them all)
+CALIBRATION_KEYS = ('robot', 'gait', 'odom_source', 'heading_source', 'scale', 'cross',
+                    'slip_table', 'slip_width', 'executed_turn_gain', 'twist_variance', 'steps',
+                    'truth')
 
 
 def load_calibration(path: str | Path) -> OdometryCalibration:
     """Read a file written by :func:`save_calibration` (or by hand: robot, gait, scale with
-    x/y/theta; the rest optional). Raises :class:`OdometryError` with the reason."""
+    x/y/theta; the rest optional). A file that does not fit is a one-line
+    :class:`OdometryError` naming the file and what is wrong."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise OdometryError(f'cannot read calibration {path}: {exc}') from None
+    data = load_yaml(path, OdometryError, 'odometry calibration')
     if not isinstance(data, dict) or 'scale' not in data:
-        raise OdometryError(f'{path}: not an odometry calibration (no "scale")')
+        raise file_error(OdometryError, path, 'not an odometry calibration (no "scale")')
+
+    def bad(what: str) -> OdometryError:
+        return file_error(OdometryError, path, what)
+
+    unknown = [k for k in data if k not in CALIBRATION_KEYS]
+    if unknown:
+        raise bad(f'unknown key {shown(unknown[0])} (known: {", ".join(CALIBRATION_KEYS)})')
 
     def triple(key: str, default: tuple[float, float, float]) -> tuple[float, float, float]:
         v = data.get(key)
         if v is None:
             return default
         try:
-            out = tuple(float(v[a]) for a in AXES) if isinstance(v, dict) else tuple(
-                float(x) for x in v)
-        except (KeyError, TypeError, ValueError):
-            raise OdometryError(f'{path}: {key} must have x, y, theta numbers') from None
-        if len(out) != 3 or not all(math.isfinite(x) and x > 0 for x in out):
-            raise OdometryError(f'{path}: {key} must be three positive numbers, got {v}')
+            if isinstance(v, dict):
+                extra = [k for k in v if k not in AXES]
+                if extra:
+                    raise ValueError(f'unknown axis {shown(extra[0])}')
+                out = tuple(number(v[a], key) for a in AXES)
+            elif isinstance(v, list):
+                out = tuple(number(x, key) for x in v)
+            else:
+                raise ValueError(f'got {shown(v)}')
+        except (KeyError, ValueError) as exc:
+            raise bad(f'{key} must have x, y, theta numbers ({one_line(str(exc), 80)})') from None
+        if len(out) != 3 or not all(x > 0 for x in out):
+            raise bad(f'{key} must be three positive numbers, got {shown(v)}')
         return out  # type: ignore[return-value]
+
+    def text(key: str, default: str) -> str:
+        v = data.get(key, default)
+        if not isinstance(v, str):
+            raise bad(f'{key} must be a string, got {shown(v)}')
+        return v
 
     cross = data.get('cross') or {}
     try:
-        terms = tuple(float(cross.get(k, 0.0)) for k in CROSS_KEYS)
-    except (AttributeError, TypeError, ValueError):
-        raise OdometryError(f'{path}: cross must have {", ".join(CROSS_KEYS)} numbers') from None
-    if not all(math.isfinite(v) for v in terms):
-        raise OdometryError(f'{path}: cross must be finite numbers, got {cross}')
+        if not isinstance(cross, dict) or any(k not in CROSS_KEYS for k in cross):
+            raise ValueError
+        terms = tuple(number(cross.get(k, 0.0), k) for k in CROSS_KEYS)
+    except ValueError:
+        raise bad(f'cross must map {", ".join(CROSS_KEYS)} to finite numbers, '
+                  f'got {shown(cross)}') from None
+    slip = []
+    entries = data.get('slip_table') or []
+    if not isinstance(entries, list):
+        raise bad(f'slip_table must be a list, got {shown(entries)}')
+    for k, e in enumerate(entries, 1):
+        try:
+            if not isinstance(e, dict) or sorted(e) != ['correction', 'executed'] \
+                    or not all(isinstance(e[f], list) and len(e[f]) == 3 for f in e):
+                raise ValueError
+            slip.append(tuple(number(v, 'slip_table') for v in (*e['executed'],
+                                                                *e['correction'])))
+        except ValueError:
+            raise bad(f'slip_table entry {k} needs executed and correction, three finite '
+                      f'numbers each') from None
     try:
-        slip = tuple(tuple(float(v) for v in (*e['executed'], *e['correction']))
-                     for e in data.get('slip_table') or ())
-    except (KeyError, TypeError, ValueError):
-        raise OdometryError(f'{path}: slip_table entries need executed and correction, '
-                            f'three numbers each') from None
+        gain = number(data.get('executed_turn_gain', 1.0), 'executed_turn_gain')
+        steps = number(data.get('steps', 0), 'steps', integer=True)
+    except ValueError as exc:
+        raise bad(str(exc)) from None
+    if steps < 0:
+        raise bad(f'steps must not be negative, got {steps}')
     cal = OdometryCalibration(
-        robot=str(data.get('robot', '')), gait=str(data.get('gait', '')), cross=terms,
-        slip_table=slip, slip_width=triple('slip_width', OdometryConfig.slip_width),
-        odom_source=str(data.get('odom_source', DEFAULT_ODOM_SOURCE)),
-        heading_source=str(data.get('heading_source', 'measured')),
+        robot=text('robot', ''), gait=text('gait', ''), cross=terms,  # type: ignore[arg-type]
+        slip_table=tuple(slip), slip_width=triple('slip_width', OdometryConfig.slip_width),
+        odom_source=text('odom_source', DEFAULT_ODOM_SOURCE),
+        heading_source=text('heading_source', 'measured'),
         scale=triple('scale', (1.0, 1.0, 1.0)),
-        executed_turn_gain=_number(data.get('executed_turn_gain', 1.0), path),
+        executed_turn_gain=gain,
         twist_variance=triple('twist_variance', OdometryCalibration.twist_variance),
-        steps=int(data.get('steps', 0)), truth=str(data.get('truth', '')))
-    cal.apply()     # validates source, heading source and gains
+        steps=int(steps), truth=text('truth', ''))
+    try:
+        cal.apply()     # validates source, heading source and gains
+    except OdometryError as exc:
+        raise bad(str(exc)) from None
     return cal

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aibo_gait_ros.core.errors import OdometryError
+from aibo_gait_ros.core.errors import OdometryError, check_field_types, number, shown
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT
 
@@ -121,6 +121,7 @@ class OdometryConfig:
     twist_variance: tuple[float, float, float] = (0.02 ** 2, 0.02 ** 2, 0.1 ** 2)
 
     def __post_init__(self) -> None:
+        check_field_types(self, OdometryError)
         if self.segmentation not in SEGMENTATIONS:
             raise OdometryError(f'segmentation must be one of {SEGMENTATIONS}')
         if self.stance_velocity not in STANCE_VELOCITIES:
@@ -133,27 +134,37 @@ class OdometryConfig:
             raise OdometryError("reference_foot must be 'left' or 'right'")
         if self.heading_source not in HEADING_SOURCES:
             raise OdometryError(f'heading_source must be one of {HEADING_SOURCES}')
-        scale = tuple(float(v) for v in self.scale)
+        try:
+            scale = tuple(number(v, 'scale') for v in self.scale)
+        except ValueError as exc:
+            raise OdometryError(str(exc)) from None
         if len(scale) != 3 or not all(math.isfinite(v) and 0.0 < v < 10.0 for v in scale):
-            raise OdometryError(f'scale must be three gains in (0, 10), got {list(self.scale)}')
+            raise OdometryError(f'scale must be three gains in (0, 10), '
+                                f'got {shown(list(self.scale))}')
         object.__setattr__(self, 'scale', scale)
-        cross = tuple(float(v) for v in self.cross)
+        try:
+            cross = tuple(number(v, 'cross') for v in self.cross)
+        except ValueError as exc:
+            raise OdometryError(str(exc)) from None
         if len(cross) != 3 or not all(math.isfinite(v) and abs(v) < 10.0 for v in cross):
             raise OdometryError(f'cross must be three numbers in (-10, 10), '
-                                f'got {list(self.cross)}')
+                                f'got {shown(list(self.cross))}')
         object.__setattr__(self, 'cross', cross)
         try:
-            table = tuple(tuple(float(v) for v in e) for e in self.slip_table)
+            table = tuple(tuple(number(v, 'slip_table') for v in e) for e in self.slip_table)
         except (TypeError, ValueError):
             raise OdometryError('slip_table entries must be 6 numbers each') from None
         if not all(len(e) == 6 and all(math.isfinite(v) for v in e) for e in table):
             raise OdometryError('slip_table entries must be 6 finite numbers each '
                                 '(executed x, y, theta, correction x, y, theta)')
         object.__setattr__(self, 'slip_table', table)
-        width = tuple(float(v) for v in self.slip_width)
+        try:
+            width = tuple(number(v, 'slip_width') for v in self.slip_width)
+        except ValueError as exc:
+            raise OdometryError(str(exc)) from None
         if len(width) != 3 or not all(math.isfinite(v) and v > 0 for v in width):
             raise OdometryError(f'slip_width must be three positive numbers, '
-                                f'got {list(self.slip_width)}')
+                                f'got {shown(list(self.slip_width))}')
         object.__setattr__(self, 'slip_width', width)
         if not (math.isfinite(self.executed_turn_gain) and 0.0 < self.executed_turn_gain < 10.0):
             raise OdometryError(f'executed_turn_gain must be in (0, 10), '
@@ -170,3 +181,19 @@ class OdometryConfig:
             raise OdometryError(f'rigid_trim must be in [0, 0.5), got {self.rigid_trim}')
         if not 0.0 <= self.min_contact_fraction < 1.0:
             raise OdometryError('min_contact_fraction must be in [0, 1)')
+        if self.min_stance_frames < 1 or self.stance_trim_frames < 0:
+            raise OdometryError('min_stance_frames must be >= 1, stance_trim_frames >= 0')
+        if not 0.0 < self.min_step_duration <= self.max_step_duration or self.max_wait < 0:
+            raise OdometryError('need 0 < min_step_duration <= max_step_duration and '
+                                'max_wait >= 0')
+        if min(self.cov_xy_per_m, self.cov_yaw_per_m, self.cov_yaw_per_rad) < 0 \
+                or self.invalid_cov_factor < 1.0:
+            raise OdometryError('the cov_* rates must be >= 0 and invalid_cov_factor >= 1')
+        try:
+            variance = tuple(number(v, 'twist_variance') for v in self.twist_variance)
+        except ValueError as exc:
+            raise OdometryError(str(exc)) from None
+        if len(variance) != 3 or min(variance) < 0:
+            raise OdometryError(f'twist_variance must be three numbers >= 0, '
+                                f'got {shown(list(self.twist_variance))}')
+        object.__setattr__(self, 'twist_variance', variance)

@@ -15,9 +15,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import yaml
 
-from aibo_gait_ros.core.errors import OdometryError
+from aibo_gait_ros.core.errors import OdometryError, file_error, load_yaml, number, shown
 from aibo_gait_ros.core.odometry.calibration import (
     OdometryCalibration,
     fit_calibration,
@@ -95,39 +94,55 @@ def walk_samples(walk: Walk, *, odom_source: str = DEFAULT_ODOM_SOURCE, min_vali
     return mean, per_step
 
 
+#: the keys of one walk of a walks file
+WALK_KEYS = ('log', 'moved', 'from', 'to', 'name')
+
+
 def load_walks(path: str | Path) -> tuple[dict[str, str], list[Walk], list[str]]:
     """Read a walks file: ``robot``, ``gait`` and ``walks``, each a ``log`` (a step_log file,
     relative to the walks file), ``moved`` ([x m, y m, turn rad]: the end pose in the start
     pose's frame, the turn unwrapped) and optionally ``from`` / ``to`` (s, the log's stamps:
     only the steps inside). Returns the labels, the walks and the logs' unreadable lines."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise OdometryError(f'cannot read walks file {path}: {exc}') from None
+    data = load_yaml(path, OdometryError, 'walks file')
     if not isinstance(data, dict) or not isinstance(data.get('walks'), list) \
             or not data['walks']:
-        raise OdometryError(f'{path}: not a walks file (no "walks" list)')
+        raise file_error(OdometryError, path, 'not a walks file (no "walks" list)')
+    unknown = [k for k in data if k not in ('robot', 'gait', 'walks')]
+    if unknown:
+        raise file_error(OdometryError, path, f'unknown key {shown(unknown[0])} (known: robot, '
+                                              f'gait, walks)')
     walks: list[Walk] = []
     problems: list[str] = []
     for i, w in enumerate(data['walks'], 1):
         if not isinstance(w, dict) or 'log' not in w or 'moved' not in w:
-            raise OdometryError(f'{path}: walk {i} needs "log" and "moved"')
+            raise file_error(OdometryError, path, f'walk {i} needs "log" and "moved"')
+        extra = [k for k in w if k not in WALK_KEYS]
+        if extra:
+            raise file_error(OdometryError, path, f'walk {i}: unknown key {shown(extra[0])} '
+                                                  f'(known: {", ".join(WALK_KEYS)})')
+        if not isinstance(w['log'], str) or not isinstance(w.get('name', ''), str):
+            raise file_error(OdometryError, path, f'walk {i}: log and name must be strings')
         try:
-            moved = tuple(float(v) for v in w['moved'])
-            lo = float(w.get('from', -math.inf))
-            hi = float(w.get('to', math.inf))
-        except (TypeError, ValueError):
-            raise OdometryError(f'{path}: walk {i}: moved must be [x, y, turn] numbers, '
-                                f'from/to numbers') from None
+            if not isinstance(w['moved'], list):
+                raise ValueError
+            moved = tuple(number(v, 'moved') for v in w['moved'])
+            lo = -math.inf if w.get('from') is None else number(w['from'], 'from')
+            hi = math.inf if w.get('to') is None else number(w['to'], 'to')
+        except ValueError:
+            raise file_error(OdometryError, path, f'walk {i}: moved must be [x, y, turn] '
+                                                  f'numbers, from/to numbers') from None
         if len(moved) != 3:
-            raise OdometryError(f'{path}: walk {i}: moved must be [x, y, turn], got '
-                                f'{w["moved"]}')
-        steps, bad = read_step_log(path.parent / str(w['log']))
+            raise file_error(OdometryError, path, f'walk {i}: moved must be [x, y, turn], got '
+                                                  f'{shown(w["moved"])}')
+        steps, bad = read_step_log(path.parent / w['log'])
         problems += bad
         inside = tuple(s for s in steps if s.start >= lo - 1e-9 and s.end <= hi + 1e-9)
         walks.append(Walk(name=str(w.get('name', f'{i} ({w["log"]})')), steps=inside,
                           moved=moved))  # type: ignore[arg-type]
+    for key in ('robot', 'gait'):
+        if not isinstance(data.get(key, ''), str):
+            raise file_error(OdometryError, path, f'{key} must be a string')
     labels = {'robot': str(data.get('robot', '')), 'gait': str(data.get('gait', ''))}
     return labels, walks, problems
 

@@ -2,7 +2,9 @@
 
 The yaml keeps the sources' units (mm, degrees) with a source comment for every number;
 :func:`load_robot` converts everything to SI (m, rad, kg, N, N·m, s). Legs and joints are always
-ordered as :data:`LEGS` and :data:`JOINTS`; :data:`JOINT_NAMES` is leg-major.
+ordered as :data:`LEGS` and :data:`JOINTS`; :data:`JOINT_NAMES` is leg-major. A robot is named by
+one of :data:`ROBOT_NAMES` (the package's robots); a description of another robot is read from
+an explicit path (``load_robot(name, path)``), never from a name.
 """
 from __future__ import annotations
 
@@ -12,9 +14,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
-from aibo_gait_ros.core.errors import RobotConfigError
+from aibo_gait_ros.core.errors import RobotConfigError, file_error, load_yaml, number, shown
 from aibo_gait_ros.core.paths import config_dir
 
 LEGS: tuple[str, ...] = ('lf', 'rf', 'lh', 'rh')
@@ -165,64 +166,114 @@ class RobotConfig:
                          -length * math.cos(angle)])
 
 
-def _section(data: Mapping[str, Any], key: str, path: Path) -> Mapping[str, Any]:
-    value = data.get(key)
-    if not isinstance(value, Mapping):
-        raise RobotConfigError(f'{path}: section {key!r} missing')
-    return value
+class _Sections:
+    """The sections of one robot file, each key read once; keys never read are unknown."""
+
+    def __init__(self, data: Mapping[str, Any], path: Path) -> None:
+        self.data, self.path = data, path
+        self.read: dict[str, set[str]] = {}
+
+    def error(self, what: str) -> RobotConfigError:
+        return file_error(RobotConfigError, self.path, what)
+
+    def section(self, key: str) -> Mapping[str, Any]:
+        value = self.data.get(key)
+        if not isinstance(value, Mapping):
+            raise self.error(f'section {key!r} missing')
+        self.read.setdefault(key, set())
+        return value
+
+    def raw(self, sec: str, key: str, default: Any = ...) -> Any:
+        section = self.section(sec)
+        self.read[sec].add(key)
+        if key not in section:
+            if default is ...:
+                raise self.error(f'{sec}: {key!r} missing')
+            return default
+        return section[key]
+
+    def num(self, sec: str, key: str, default: Any = ...) -> float:
+        try:
+            return number(self.raw(sec, key, default), f'{sec}: {key!r}')
+        except ValueError as exc:
+            raise self.error(str(exc)) from None
+
+    def vec(self, sec: str, key: str, n: int) -> tuple[float, ...]:
+        value = self.raw(sec, key)
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise self.error(f'{sec}: {key!r} must be a list of {n} numbers, got {shown(value)}')
+        try:
+            return tuple(number(v, f'{sec}: {key!r}') for v in value)
+        except ValueError as exc:
+            raise self.error(str(exc)) from None
+
+    def flag(self, sec: str, key: str, default: bool) -> bool:
+        value = self.raw(sec, key, default)
+        if not isinstance(value, bool):
+            raise self.error(f'{sec}: {key!r} must be true or false, got {shown(value)}')
+        return value
+
+    def check_unknown(self) -> None:
+        for key in self.data:
+            if key not in self.read and key not in ('name', 'model'):
+                raise self.error(f'unknown section {shown(key)} (known: name, model, '
+                                 f'{", ".join(self.read)})')
+        for sec, keys in self.read.items():
+            extra = [k for k in self.data[sec] if k not in keys]
+            if extra:
+                raise self.error(f'{sec}: unknown key {shown(extra[0])} (known: '
+                                 f'{", ".join(sorted(keys))})')
 
 
-def _num(section: Mapping[str, Any], key: str, path: Path) -> float:
-    try:
-        return float(section[key])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise RobotConfigError(f'{path}: {key!r} missing or not a number') from exc
-
-
-def _vec(section: Mapping[str, Any], key: str, n: int, path: Path) -> tuple[float, ...]:
-    value = section.get(key)
-    if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise RobotConfigError(f'{path}: {key!r} must be a list of {n} numbers')
-    return tuple(float(v) for v in value)
+def robot_path(name: str) -> Path:
+    """The description of the package's robot ``name`` (one of :data:`ROBOT_NAMES`)."""
+    if name not in ROBOT_NAMES:
+        raise RobotConfigError(f'unknown robot {shown(name)} (known: {", ".join(ROBOT_NAMES)}; '
+                               f'a description of another robot is given by its path)')
+    return config_dir() / 'robots' / f'{name}.yaml'
 
 
 def load_robot(name: str, path: Path | None = None) -> RobotConfig:
-    """Read ``config/robots/<name>.yaml`` (or ``path``) into a :class:`RobotConfig` in SI units."""
-    if path is None:
-        path = config_dir() / 'robots' / f'{name}.yaml'
-    if not path.is_file():
-        raise RobotConfigError(f'no robot description {path} (known: {", ".join(ROBOT_NAMES)})')
-    with open(path, encoding='utf-8') as f:
-        data = yaml.safe_load(f)
+    """The robot ``name`` in SI units: one of the package's robots (:data:`ROBOT_NAMES`, read
+    from ``config/robots/<name>.yaml``), or, with ``path``, the description in that file. A
+    name is never a path: ``../x`` is an unknown robot, not a file. A description that does not
+    fit (a section or key missing or unknown, a number that is not finite, a length that is not
+    positive) is a one-line :class:`RobotConfigError` naming the file."""
+    path = robot_path(name) if path is None else Path(path)
+    data = load_yaml(path, RobotConfigError, 'robot description')
     if not isinstance(data, Mapping):
-        raise RobotConfigError(f'{path}: not a mapping')
-    geo = _section(data, 'geometry', path)
-    mass = _section(data, 'mass', path)
-    joints = _section(data, 'joints', path)
-    servo = _section(data, 'servo', path)
-    sensors = _section(data, 'sensors', path)
-    contact = _section(data, 'contact', path)
-    faults = _section(data, 'faults', path)
+        raise file_error(RobotConfigError, path, 'not a robot description (not a mapping)')
+    r = _Sections(data, path)
+    for key in ('name', 'model'):
+        if not isinstance(data.get(key, ''), str):
+            raise r.error(f'{key} must be a string, got {shown(data[key])}')
+    for sec in ('geometry', 'mass', 'joints', 'servo', 'sensors', 'contact', 'faults'):
+        r.section(sec)
 
     def mm(key: str) -> float:
-        return _num(geo, key, path) * MM
+        return r.num('geometry', key) * MM
 
     def deg(key: str) -> float:
-        return math.radians(_num(geo, key, path))
+        return math.radians(r.num('geometry', key))
 
     lower, upper = [], []
     for _leg in LEGS:
         for joint in JOINTS:
-            lo, hi = _vec(joints, joint, 2, path)
+            lo, hi = r.vec('joints', joint, 2)
             if not lo < hi:
-                raise RobotConfigError(f'{path}: joint range {joint} {lo}..{hi} is empty')
+                raise r.error(f'joint range {joint} {lo}..{hi} is empty')
             lower.append(math.radians(lo))
             upper.append(math.radians(hi))
-    on_force = _num(sensors, 'paw_on_force', path)
-    off_force = _num(sensors, 'paw_off_force', path)
+    on_force = r.num('sensors', 'paw_on_force')
+    off_force = r.num('sensors', 'paw_off_force')
     if not 0.0 < off_force <= on_force:
-        raise RobotConfigError(f'{path}: need 0 < paw_off_force <= paw_on_force')
-    overload = faults.get('overload_time')
+        raise r.error('need 0 < paw_off_force <= paw_on_force')
+    overload = r.raw('faults', 'overload_time', None)
+    shell = r.raw('contact', 'shell_friction', None)
+    segments = r.num('geometry', 'cowl_segments')
+    if segments != int(segments) or not 1 <= segments <= 64:
+        raise r.error(f'geometry: cowl_segments must be a whole number in [1, 64], got '
+                      f'{segments:g}')
     joint_lower = np.array(lower)
     joint_upper = np.array(upper)
     joint_lower.setflags(write=False)
@@ -239,46 +290,63 @@ def load_robot(name: str, path: Path | None = None) -> RobotConfig:
         cowl_radius=mm('cowl_radius'), cowl_center_forward=mm('cowl_center_forward'),
         cowl_center_down=mm('cowl_center_down'),
         cowl_arc_min=deg('cowl_arc_min'), cowl_arc_max=deg('cowl_arc_max'),
-        cowl_width=mm('cowl_width'), cowl_segments=int(_num(geo, 'cowl_segments', path)),
+        cowl_width=mm('cowl_width'), cowl_segments=int(segments),
         knee_radius=mm('knee_radius'),
         trunk_length=mm('trunk_length'), trunk_front=mm('trunk_front'),
         trunk_width=mm('trunk_width'), trunk_top=mm('trunk_top'),
         trunk_bottom=mm('trunk_bottom'),
-        head_position=tuple(v * MM for v in _vec(geo, 'head_position', 3, path)),
+        head_position=tuple(v * MM for v in r.vec('geometry', 'head_position', 3)),
         head_radius=mm('head_radius'),
-        tail_position=tuple(v * MM for v in _vec(geo, 'tail_position', 3, path)),
+        tail_position=tuple(v * MM for v in r.vec('geometry', 'tail_position', 3)),
         tail_radius=mm('tail_radius'),
-        mass_trunk=_num(mass, 'trunk', path), mass_head=_num(mass, 'head', path),
-        mass_tail=_num(mass, 'tail', path), mass_upper_leg=_num(mass, 'upper_leg', path),
-        mass_lower_leg=_num(mass, 'lower_leg', path),
+        mass_trunk=r.num('mass', 'trunk'), mass_head=r.num('mass', 'head'),
+        mass_tail=r.num('mass', 'tail'), mass_upper_leg=r.num('mass', 'upper_leg'),
+        mass_lower_leg=r.num('mass', 'lower_leg'),
         joint_lower=joint_lower, joint_upper=joint_upper,
         servo=ServoConfig(
-            kp=_num(servo, 'kp', path), kv=_num(servo, 'kv', path),
-            torque_limit=_num(servo, 'torque_limit', path),
-            armature=_num(servo, 'armature', path), damping=_num(servo, 'damping', path),
-            encoder_resolution=math.radians(_num(servo, 'encoder_resolution', path)),
-            encoder_noise=math.radians(_num(servo, 'encoder_noise', path))),
+            kp=r.num('servo', 'kp'), kv=r.num('servo', 'kv'),
+            torque_limit=r.num('servo', 'torque_limit'),
+            armature=r.num('servo', 'armature'), damping=r.num('servo', 'damping'),
+            encoder_resolution=math.radians(r.num('servo', 'encoder_resolution')),
+            encoder_noise=math.radians(r.num('servo', 'encoder_noise'))),
         sensors=SensorConfig(
             paw_on_force=on_force, paw_off_force=off_force,
-            paw_bounce_probability=_num(sensors, 'paw_bounce_probability', path),
-            accel_position=tuple(v * MM for v in _vec(sensors, 'accel_position', 3, path)),  # type: ignore[arg-type]
-            accel_noise=_num(sensors, 'accel_noise', path),
-            accel_range=_num(sensors, 'accel_range', path),
-            accel_time_constant=float(sensors.get('accel_time_constant', 0.0)),
-            back_switch=bool(sensors.get('back_switch', True))),
+            paw_bounce_probability=r.num('sensors', 'paw_bounce_probability'),
+            accel_position=tuple(v * MM for v in r.vec('sensors', 'accel_position', 3)),  # type: ignore[arg-type]
+            accel_noise=r.num('sensors', 'accel_noise'),
+            accel_range=r.num('sensors', 'accel_range'),
+            accel_time_constant=r.num('sensors', 'accel_time_constant', 0.0),
+            back_switch=r.flag('sensors', 'back_switch', True)),
         contact=ContactConfig(
-            friction=_vec(contact, 'friction', 3, path),  # type: ignore[arg-type]
-            solref=_vec(contact, 'solref', 2, path),  # type: ignore[arg-type]
-            solimp=_vec(contact, 'solimp', 3, path),  # type: ignore[arg-type]
-            shell_friction=(_num(contact, 'shell_friction', path)
-                            if contact.get('shell_friction') is not None else None)),
-        overload_time=None if overload is None else float(overload),
-        power_off_time=_num(faults, 'power_off_time', path),
+            friction=r.vec('contact', 'friction', 3),  # type: ignore[arg-type]
+            solref=r.vec('contact', 'solref', 2),  # type: ignore[arg-type]
+            solimp=r.vec('contact', 'solimp', 3),  # type: ignore[arg-type]
+            shell_friction=None if shell is None else r.num('contact', 'shell_friction')),
+        overload_time=None if overload is None else r.num('faults', 'overload_time'),
+        power_off_time=r.num('faults', 'power_off_time'),
     )
+    r.check_unknown()
     for key in ('upper_leg_length', 'front_lower_length', 'hind_lower_length', 'paw_radius',
                 'cowl_radius', 'mass_trunk', 'mass_upper_leg', 'mass_lower_leg'):
         if getattr(cfg, key) <= 0.0:
-            raise RobotConfigError(f'{path}: {key} must be positive')
+            raise r.error(f'{key} must be positive')
+    for key in ('mass_head', 'mass_tail', 'knee_radius', 'head_radius', 'tail_radius',
+                'cowl_width', 'trunk_length', 'trunk_width', 'power_off_time'):
+        if getattr(cfg, key) < 0.0:
+            raise r.error(f'{key} must not be negative')
     if cfg.servo.kp <= 0 or cfg.servo.torque_limit <= 0:
-        raise RobotConfigError(f'{path}: servo kp and torque_limit must be positive')
+        raise r.error('servo kp and torque_limit must be positive')
+    if min(cfg.servo.kv, cfg.servo.armature, cfg.servo.damping, cfg.servo.encoder_resolution,
+           cfg.servo.encoder_noise, cfg.sensors.accel_noise,
+           cfg.sensors.accel_time_constant) < 0:
+        raise r.error('servo kv, armature, damping, encoder resolution and noise, and sensors '
+                      'accel_noise and accel_time_constant must not be negative')
+    if not 0.0 <= cfg.sensors.paw_bounce_probability <= 1.0:
+        raise r.error('sensors: paw_bounce_probability must be in [0, 1]')
+    if not cfg.sensors.accel_range > 0:
+        raise r.error('sensors: accel_range must be positive')
+    if min(cfg.contact.friction) < 0 or (cfg.contact.shell_friction or 0.0) < 0:
+        raise r.error('contact: friction must not be negative')
+    if cfg.overload_time is not None and not cfg.overload_time > 0:
+        raise r.error('faults: overload_time must be positive (or absent)')
     return cfg

@@ -83,7 +83,7 @@ def _run_with_one_row(tmp_path):
     ('[1, 2]', 'not a checkpoint of this package'),
     ('{"manager": {}, "optimizer": {}, "history_bytes": 0}', 'history_bytes must be'),
     ('{"manager": {}, "optimizer": {}, "history_bytes": "12"}', 'history_bytes must be'),
-    ('not json', 'cannot read the checkpoint'),
+    ('not json', 'not valid JSON'),
     ('DAMAGE', 'damaged checkpoint'),
 ])
 def test_a_damaged_checkpoint_is_refused_and_the_history_kept(tmp_path, text, reason):
