@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.core.errors import AiboGaitError, path_text
 from aibo_gait_ros.core.odometry.config import DEFAULT_ODOM_SOURCE
 from aibo_gait_ros.core.robot.config import ROBOT_NAMES
 
@@ -98,7 +98,7 @@ def check(args: argparse.Namespace) -> Checked:
     from aibo_gait_ros.core.schema import load_gait
     out_dir = (args.out.parent if args.out is not None else Path.cwd())
     if args.out is not None and (args.out.is_dir() or not out_dir.is_dir()):
-        raise AiboGaitError(f'--out {args.out}: not a file in an existing folder')
+        raise AiboGaitError(f'--out {path_text(args.out)}: not a file in an existing folder')
     if args.walks is not None:
         labels, walks, problems = load_walks(args.walks)
         gait = labels['gait'] or (args.gait.stem if args.gait else 'gait')

@@ -18,11 +18,11 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from aibo_gait_ros.core.errors import AiboGaitError, file_error, load_json, one_line, shown
+from aibo_gait_ros.core.errors import AiboGaitError, one_line, path_text, shown
 from aibo_gait_ros.core.evolution.run_files import CHECKPOINT, check_resumable
 from aibo_gait_ros.core.schema import load_gait
 from aibo_gait_ros.learn.options import LearnOptions, add_arguments as add_learn_options
-from aibo_gait_ros.learn.options import OPTIONS_FILE, from_arguments, from_saved
+from aibo_gait_ros.learn.options import OPTIONS_FILE, from_arguments, load_saved
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,21 +58,14 @@ def options(args: argparse.Namespace) -> LearnOptions:
         if args.resume is not None:
             out = args.resume.resolve()
             saved = out / OPTIONS_FILE
-            if not saved.exists():
-                raise AiboGaitError(f'{saved} not found: not a learn results folder')
-            data = load_json(saved, AiboGaitError, 'learn options file')
-            if not isinstance(data, dict):
-                raise file_error(AiboGaitError, saved, 'not a JSON object')
-            override = {'resume': True, 'out_dir': str(out)}
+            data, _ = load_saved(saved, resume=True, out_dir=str(out))
             refuse_changed_options(args, data, saved)
+            override = {'resume': True, 'out_dir': str(out)}
             if args.max_evaluations != LearnOptions.max_evaluations:
                 override['max_evaluations'] = args.max_evaluations
             if args.part != LearnOptions.part:
                 override['part'] = args.part
-            try:
-                return from_saved(data, **override)
-            except (TypeError, ValueError) as exc:
-                raise file_error(AiboGaitError, saved, str(exc)) from None
+            return load_saved(saved, **override)[1]
         opts = from_arguments(
             args, out_dir=str(Path(args.out_dir).resolve()) if args.out_dir else '',
             initial_gait=str(Path(args.initial_gait).resolve()) if args.initial_gait else '')
@@ -80,7 +73,8 @@ def options(args: argparse.Namespace) -> LearnOptions:
         raise AiboGaitError(one_line(str(exc))) from None
     out = Path(opts.out_dir).resolve()
     if (out / CHECKPOINT).exists():
-        raise AiboGaitError(f'{out} holds a run already; use --resume {out}')
+        raise AiboGaitError(f'{path_text(out)} holds a run already; use --resume '
+                            f'{path_text(out)}')
     return opts
 
 

@@ -20,7 +20,7 @@ def check(folder: Path) -> None:
     from aibo_gait_ros.core.schema import load_gait
     from aibo_gait_ros.learn.options import OPTIONS_FILE, from_saved
     if not (folder / HISTORY).is_file():
-        raise AiboGaitError(f'{folder} has no {HISTORY}: not a learn results folder')
+        raise file_error(AiboGaitError, folder, f'has no {HISTORY}: not a learn results folder')
     read_history(folder / HISTORY)
     if (folder / OPTIONS_FILE).exists():
         data = load_json(folder / OPTIONS_FILE, AiboGaitError, 'learn options file')

@@ -87,14 +87,20 @@ def shown(value: Any, limit: int = 60) -> str:
     return one_line(text, limit)
 
 
-def _path_text(path: str | os.PathLike[str]) -> str:
+#: the longest file name an error message shows (its end: the file's own name)
+MAX_PATH = 160
+
+
+def path_text(path: str | os.PathLike[str]) -> str:
+    """A file's name as an error message shows it: on one line, its end if it is long."""
     text = os.fspath(path)
-    return text if text.isprintable() else repr(text)
+    text = text if text.isprintable() else repr(text)
+    return text if len(text) <= MAX_PATH else '...' + text[-(MAX_PATH - 3):]
 
 
 def file_error(error: type[E], path: str | os.PathLike[str], what: str) -> E:
     """The one form of a data file's error: ``<file>: <what is wrong>``, one line."""
-    return error(f'{_path_text(path)}: {one_line(what)}')
+    return error(f'{path_text(path)}: {one_line(what)}')
 
 
 def read_bytes(path: str | os.PathLike[str], error: type[E], kind: str) -> bytes:
@@ -201,6 +207,8 @@ def parse_yaml(text: str, error: type[E], path: str | os.PathLike[str], kind: st
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         raise file_error(error, path, f'not valid YAML: {_yaml_problem(exc)}') from None
+    except (ValueError, OverflowError) as exc:      # a value YAML's types cannot hold
+        raise file_error(error, path, f'not valid YAML: {one_line(str(exc), 200)}') from None
     except RecursionError:
         raise file_error(error, path, f'not a {kind}: nested too deeply') from None
     finally:

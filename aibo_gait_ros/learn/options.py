@@ -18,7 +18,13 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from aibo_gait_ros.core.bridge.pacing import CLOCK_MODES
-from aibo_gait_ros.core.errors import check_field_types, shown
+from aibo_gait_ros.core.errors import (
+    AiboGaitError,
+    check_field_types,
+    file_error,
+    load_json,
+    shown,
+)
 from aibo_gait_ros.core.evolution.registry import OPTIMIZERS
 from aibo_gait_ros.core.fitness.config import FITNESS_ODOMETRY, fitness_odometry_for
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
@@ -228,3 +234,19 @@ def from_saved(data: Mapping[str, Any], **override: Any) -> LearnOptions:
         raise ValueError(f'unknown option {shown(unknown[0])} (known: '
                          f'{", ".join(sorted(names))})')
     return LearnOptions(**{**data, **override})
+
+
+def load_saved(path: Path, **override: Any) -> tuple[dict[str, Any], LearnOptions]:
+    """A results folder's ``learn.json`` at ``path``: its data and the options it holds
+    (``override`` wins, as for :func:`from_saved`). A file that is not one (missing, not JSON,
+    not an object, an unknown option, a value of the wrong kind) is a one-line AiboGaitError
+    naming it."""
+    if not path.exists():
+        raise AiboGaitError(f'{path} not found: not a learn results folder')
+    data = load_json(path, AiboGaitError, 'learn options file')
+    if not isinstance(data, dict):
+        raise file_error(AiboGaitError, path, 'not a JSON object')
+    try:
+        return data, from_saved(data, **override)
+    except (TypeError, ValueError) as exc:
+        raise file_error(AiboGaitError, path, str(exc)) from None

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aibo_gait_ros.core.errors import FitnessError, check_field_types
+from aibo_gait_ros.core.errors import FitnessError, check_field_types, shown
 from aibo_gait_ros.core.odometry.steps import ODOMETRY_SOURCES
 from aibo_gait_ros.core.robot.config import FRAME_DT
 
@@ -99,7 +99,7 @@ class FitnessConfig:
         check_field_types(self, FitnessError)
         if self.fitness_odometry not in ODOMETRY_SOURCES:
             raise FitnessError(f'fitness_odometry must be one of {", ".join(ODOMETRY_SOURCES)}, '
-                               f'got {self.fitness_odometry!r}')
+                               f'got {shown(self.fitness_odometry)}')
         if self.transition < 0 or not self.assess > 0:
             raise FitnessError('transition must be >= 0 and assess > 0')
         for name in ('alpha', 'beta', 'gamma', 'min_linear', 'min_angular', 'result_wait',

@@ -95,8 +95,9 @@ def merge_samples(samples: Iterable[dict[str, np.ndarray]]) -> dict[str, np.ndar
 
 
 def _gain(m: np.ndarray, t: np.ndarray, w: np.ndarray, axis: str, min_signal: float) -> float:
-    den = float(np.sum(w * m ** 2))
-    g = float(np.sum(w * m * t) / den) if den > min_signal else 1.0
+    with np.errstate(all='ignore'):      # samples past float's range give a gain that is not
+        den = float(np.sum(w * m ** 2))  # finite: refused below
+        g = float(np.sum(w * m * t) / den) if den > min_signal else 1.0
     if not (math.isfinite(g) and 0.0 < g < 10.0):
         raise OdometryError(f'calibration gain of {axis} is {g:.3g}: the measured {axis} '
                             f'speed does not follow the truth')
