@@ -98,6 +98,10 @@ def path_text(path: str | os.PathLike[str]) -> str:
     return text if len(text) <= MAX_PATH else '...' + text[-(MAX_PATH - 3):]
 
 
+def _a(kind: str) -> str:
+    return f'an {kind}' if kind[:1] in 'aeiou' else f'a {kind}'
+
+
 def file_error(error: type[E], path: str | os.PathLike[str], what: str) -> E:
     """The one form of a data file's error: ``<file>: <what is wrong>``, one line."""
     return error(f'{path_text(path)}: {one_line(what)}')
@@ -135,7 +139,7 @@ def read_text(path: str | os.PathLike[str], error: type[E], kind: str) -> str:
     try:
         return data.decode('utf-8')
     except UnicodeDecodeError as exc:
-        raise file_error(error, p, f'not a {kind}: not UTF-8 text (byte {exc.start})') from None
+        raise file_error(error, p, f'not {_a(kind)}: not UTF-8 text (byte {exc.start})') from None
 
 
 class _DataLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):  # type: ignore[misc]
@@ -202,7 +206,7 @@ def parse_yaml(text: str, error: type[E], path: str | os.PathLike[str], kind: st
         if node is None:
             return None
         if _expanded_nodes(node, MAX_NODES) > MAX_NODES:
-            raise file_error(error, path, f'not a {kind}: its aliases expand to more than '
+            raise file_error(error, path, f'not {_a(kind)}: its aliases expand to more than '
                                           f'{MAX_NODES} values')
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
@@ -210,7 +214,7 @@ def parse_yaml(text: str, error: type[E], path: str | os.PathLike[str], kind: st
     except (ValueError, OverflowError) as exc:      # a value YAML's types cannot hold
         raise file_error(error, path, f'not valid YAML: {one_line(str(exc), 200)}') from None
     except RecursionError:
-        raise file_error(error, path, f'not a {kind}: nested too deeply') from None
+        raise file_error(error, path, f'not {_a(kind)}: nested too deeply') from None
     finally:
         loader.dispose()
 
@@ -242,7 +246,7 @@ def parse_json(text: str, error: type[E], path: str | os.PathLike[str], kind: st
         raise file_error(error, path, f'not valid JSON: {exc.msg} (line {exc.lineno}, '
                                       f'column {exc.colno})') from None
     except RecursionError:
-        raise file_error(error, path, f'not a {kind}: nested too deeply') from None
+        raise file_error(error, path, f'not {_a(kind)}: nested too deeply') from None
     except ValueError as exc:
         raise file_error(error, path, f'not valid JSON: {exc}') from None
 

@@ -409,3 +409,79 @@ def test_measured_walks_calibrate_as_well_as_the_simulators_truth_per_step():
     assert r['step']['distance_error_pct'] < 5.0 and r['walks']['distance_error_pct'] < 5.0
     with pytest.raises(OdometryError, match='at least 3 walks'):
         calibrate_from_walks([trial_walk(t) for t in trials[:2]], robot='ers7', gait='g')
+
+
+def _calibration_file(tmp_path, **changes):
+    import yaml
+
+    from aibo_gait_ros.core.odometry.calibration import save_calibration
+    p = save_calibration(OdometryCalibration(robot='ers7', gait='g', scale=(1.1, 0.9, 1.0),
+                                             steps=40), tmp_path / 'cal.yaml')
+    data = yaml.safe_load(p.read_text())
+    data.update(changes)
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+@pytest.mark.parametrize('changes, text, reason', [
+    ({'steps': 'abc'}, None, "steps must be an integer, got 'abc'"),
+    ({'steps': -4}, None, 'steps must not be negative'),
+    ({'robot': ['ers7']}, None, 'robot must be a string'),
+    ({'odom_source': 'compass'}, None, 'odom_source must be one of'),
+    ({'executed_turn_gain': float('nan')}, None, 'executed_turn_gain must be a finite number'),
+    ({'scale_x': 1.0}, None, "unknown key 'scale_x'"),
+    ({}, bytes(range(128, 256)), 'not an odometry calibration: not UTF-8 text (byte 0)'),
+    ({}, b'scale: {x: 1, y: 1, theta: 1}\nscale: {x: 2}\n', "key 'scale' given twice"),
+])
+def test_a_bad_calibration_file_is_one_line_naming_it(tmp_path, changes, text, reason):
+    """``steps: abc`` (it was a ValueError traceback), a negative step count, a label that is
+    not a string, an unknown source (its message lacked the file), a NaN gain, an unknown
+    key (it was ignored), a binary file (a UnicodeDecodeError traceback), a key given twice:
+    each a one-line OdometryError naming the file."""
+    from aibo_gait_ros.core.odometry.calibration import load_calibration
+    p = _calibration_file(tmp_path, **changes)
+    if text is not None:
+        p.write_bytes(text)
+    with pytest.raises(OdometryError) as err:
+        load_calibration(p)
+    msg = str(err.value)
+    assert msg.startswith(f'{p}: ') and reason in msg and '\n' not in msg, msg
+
+
+def test_a_binary_step_log_is_one_line_and_damaged_lines_are_counted(tmp_path):
+    """A step log of binary junk is a one-line OdometryError naming it (it was a
+    UnicodeDecodeError traceback); a log whose good steps are mixed with 20 damaged lines
+    keeps the steps and names the first 5 damaged lines, then counts the other 15."""
+    import json
+
+    from aibo_gait_ros.core.odometry.step_log import MAX_PROBLEMS, read_step_log, step_record
+    from aibo_gait_ros.core.odometry.steps import StepResult
+    log = tmp_path / 'binary.jsonl'
+    log.write_bytes(bytes(range(256)) * 16)
+    with pytest.raises(OdometryError) as err:
+        read_step_log(log)
+    assert str(err.value).startswith(f'{log}: not a step log: no line is a step record')
+    z = np.zeros(3)
+    good = json.dumps(step_record(StepResult('g', 0, 0.0, 0.5, 0.5, True, '', z, z, z, z, z,
+                                             np.zeros(2))))
+    mixed = tmp_path / 'mixed.jsonl'
+    mixed.write_bytes(good.encode() + b'\n' + b'\xff\xfe{\n' * 20 + good.encode() + b'\n')
+    steps, problems = read_step_log(mixed)
+    assert len(steps) == 2 and len(problems) == MAX_PROBLEMS + 1
+    assert problems[0] == f'{mixed}:2: skipped, not a step record (not UTF-8 text (byte 0))'
+    assert problems[-1] == f'{mixed}: 15 more lines skipped, not step records'
+
+
+@pytest.mark.parametrize('settings, reason', [
+    ({'scale': 'abc'}, 'scale must be a list'),
+    ({'radius': 'x'}, "radius must be a number, got 'x'"),
+    ({'debounce_frames': math.nan}, 'debounce_frames must be an integer'),
+    ({'max_step_duration': math.inf}, 'max_step_duration must be a finite number'),
+    ({'min_step_duration': 0.0}, 'need 0 < min_step_duration'),
+    ({'twist_variance': (1.0, -1.0, 1.0)}, 'twist_variance must be three numbers >= 0'),
+])
+def test_odometry_settings_of_the_wrong_kind_are_odometry_errors(settings, reason):
+    """Settings of the wrong type (they were TypeErrors and ValueErrors from a comparison or a
+    float()), a NaN frame count and an endless step (they were accepted): OdometryError."""
+    with pytest.raises(OdometryError, match=reason):
+        OdometryConfig(**settings)

@@ -63,3 +63,48 @@ def test_inconsistent_yaml_raises(tmp_path: Path) -> None:
     bad.write_text('name: bad\ngeometry: {hip_x: 65}\n')
     with pytest.raises(RobotConfigError):
         load_robot('bad', path=bad)
+
+
+def _robot_file(tmp_path: Path, edit) -> Path:
+    import yaml
+
+    from aibo_gait_ros.core.paths import config_dir
+    text = (config_dir() / 'robots' / 'ers7.yaml').read_text()
+    p = tmp_path / 'robot.yaml'
+    p.write_text(edit(text) if callable(edit) else edit)
+    return p
+
+
+@pytest.mark.parametrize('edit, reason', [
+    (lambda t: t.replace('upper_leg_length: 69.5', 'upper_leg_length: .nan'),
+     "geometry: 'upper_leg_length' must be a finite number"),
+    (lambda t: t.replace('kp: 10.0', 'kp: 1e999'), "servo: 'kp' must be a finite number"),
+    (lambda t: t.replace('rotator: [-130.0, 115.0]', 'rotator: [-130.0, abc]'),
+     "joints: 'rotator' must be a number, got 'abc'"),
+    (lambda t: t.replace('back_switch: true', 'back_switch: "no"'),
+     "sensors: 'back_switch' must be true or false"),
+    (lambda t: t.replace('  paw_radius:', '  paw_radus: 1.0\n  paw_radius:'),
+     "geometry: unknown key 'paw_radus'"),
+    (lambda t: t.replace('geometry:', 'geometry: [', 1), 'not valid YAML: '),
+    (lambda t: t + '\nfaults: {power_off_time: 5.0}\n', "key 'faults' given twice"),
+    (bytes(range(256)).decode('latin-1'), 'not valid YAML'),
+])
+def test_a_bad_robot_description_is_a_one_line_error(tmp_path: Path, edit, reason) -> None:
+    """NaN and endless lengths and gains (they were accepted), a number that is not one (a
+    ValueError traceback), a string for a switch, a key the format does not know, broken
+    YAML and a section given twice: each a one-line RobotConfigError naming the file."""
+    p = _robot_file(tmp_path, edit)
+    with pytest.raises(RobotConfigError) as err:
+        load_robot('mine', path=p)
+    msg = str(err.value)
+    assert msg.startswith(f'{p}: ') and reason in msg and '\n' not in msg, msg
+
+
+@pytest.mark.parametrize('name', ['../../x', '/etc/passwd', 'robots/ers7', 'ers7.yaml',
+                                  'ERS7', ''])
+def test_a_robot_name_is_never_a_path(name: str) -> None:
+    """A robot name names one of the package's robots: a name that climbs out of
+    config/robots, an absolute path or a file name is an unknown robot, not a file to read
+    (``-p robot:=../../x`` loaded any file); another robot's description is given by path."""
+    with pytest.raises(RobotConfigError, match=r"unknown robot .* \(known: ers7, ers210;"):
+        load_robot(name)
