@@ -78,13 +78,14 @@ def options(args: argparse.Namespace) -> LearnOptions:
     return opts
 
 
-def check(args: argparse.Namespace) -> LearnOptions:
+def check(args: argparse.Namespace, *, start_gait: bool = True) -> LearnOptions:
     """Every check of ``aibo-gait learn`` before a node starts, changing nothing: the options
-    (:func:`options`), the start gait, a resumed run's checkpoint and history
+    (:func:`options`), the start gait (``start_gait``: learn.run.learn loads it itself first
+    and exits 2), a resumed run's checkpoint and history
     (core.evolution.run_files.check_resumable), and the DDS domain a part needs. The run's
     options, or a one-line AiboGaitError."""
     opts = options(args)
-    if opts.initial_gait:
+    if opts.initial_gait and start_gait:
         try:
             load_gait(opts.initial_gait)
         except AiboGaitError as exc:
@@ -100,5 +101,5 @@ def check(args: argparse.Namespace) -> LearnOptions:
 
 def run(args: argparse.Namespace) -> int:
     from aibo_gait_ros.learn.run import learn
-    opts = check(args)
+    opts = check(args, start_gait=False)
     return learn(opts, picked=args.dds_picked)
