@@ -251,7 +251,7 @@ def _learn(opts: LearnOptions, out: Path, picked: Collection[str]) -> int:
         interrupted = bool(stop_requested)
     except KeyboardInterrupt:
         interrupted = True
-    except SupervisorError as exc:
+    except AiboGaitError as exc:      # a node's configuration error, a damaged history.csv
         progress.finish()
         sup.stop()
         monitor.close()

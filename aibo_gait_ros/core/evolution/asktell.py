@@ -411,6 +411,11 @@ class BatchOptimizer:
                        for i, m in enumerate(state['batch'])]
         self._handed = {int(i) for i in state['handed']}
         self._told = {int(i): float(f) for i, f in state['told'].items()}
+        outside = sorted(i for i in self._handed | set(self._told)
+                         if not 0 <= i < len(self._batch))
+        if outside:
+            raise OptimizerError(f'optimizer state: individuals {outside} handed or told, but '
+                                 f'the batch has {len(self._batch)}')
         self._load_extra_state(state['extra'])
         return self
 

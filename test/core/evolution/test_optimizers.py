@@ -438,3 +438,16 @@ def test_reevaluation_makes_reported_fitness_less_optimistic():
     wrapped, result = optimism({})
     assert result.count >= 3
     assert plain > 2.0 and wrapped < plain / 2
+
+
+def test_a_state_telling_individuals_outside_its_batch_is_refused():
+    """A checkpoint's optimizer state whose told or handed indices lie outside its batch
+    (``told: {"9": 1.0}`` with a batch of 4) is refused with one line, instead of resuming
+    with a generation that can never complete."""
+    opt = build('paper', seed=2)
+    opt.ask_candidates(1)
+    state = json.loads(json.dumps(opt.state_dict(), allow_nan=False))
+    inner = state['state'] if 'state' in state else state
+    inner['told'] = {'99': 1.0}
+    with pytest.raises(OptimizerError, match=r'individuals \[99\] handed or told'):
+        optimizer_from_state(state)

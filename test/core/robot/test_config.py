@@ -66,7 +66,6 @@ def test_inconsistent_yaml_raises(tmp_path: Path) -> None:
 
 
 def _robot_file(tmp_path: Path, edit) -> Path:
-    import yaml
 
     from aibo_gait_ros.core.paths import config_dir
     text = (config_dir() / 'robots' / 'ers7.yaml').read_text()
