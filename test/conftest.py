@@ -5,12 +5,14 @@ import os
 
 import pytest
 
-# Before any rclpy import in this process: loopback-only discovery.
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-# the transport of `aibo-gait` (cli.ensure_local_dds): UDP on loopback, not shared memory
-os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+import harness  # (test/ is on pythonpath, setup.cfg)
 
-import harness  # noqa: E402  (test/ is on pythonpath, setup.cfg)
+# Before any rclpy import in this process: loopback-only DDS (every socket on 127.0.0.1),
+# inherited by every process a test starts.
+harness.loopback_env(os.environ)
+# the transport of `aibo-gait` (cli.ensure_local_dds) where the loopback profile does not
+# apply (a test's own SUBNET run): UDP, not shared memory
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 
 @pytest.fixture

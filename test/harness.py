@@ -1,8 +1,9 @@
 """Test harness: isolated DDS domains, rclpy contexts, and real node processes.
 
 Every test that touches DDS gets a ROS_DOMAIN_ID of its own, allocated machine-wide
-with a lock file (so parallel test sessions never share one), and loopback-only
-discovery (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+with a lock file (so parallel test sessions never share one), and loopback-only DDS:
+discovery LOCALHOST carried out by the loopback profile of ``aibo-gait``
+(``config/dds/loopback.xml``), which binds every DDS socket to 127.0.0.1.
 """
 from __future__ import annotations
 
@@ -48,12 +49,24 @@ def lease_domain() -> DomainLease:
     raise RuntimeError('no free ROS_DOMAIN_ID in the test range')
 
 
+def loopback_env(env: dict[str, str]) -> dict[str, str]:
+    """Make ``env`` loopback-only DDS, whatever DDS settings it held: discovery LOCALHOST
+    and the loopback profile (cli.apply_loopback_profile), none of the user's own discovery
+    or profile settings (cli.USER_DDS). Mutates and returns ``env``."""
+    from aibo_gait_ros.cli import USER_DDS, apply_loopback_profile
+    for k in USER_DDS:
+        env.pop(k, None)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    apply_loopback_profile(env)
+    return env
+
+
 def ros_env(domain_id: int, extra: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment for a node process of a test: loopback discovery, own domain."""
+    """The environment for a node process of a test: loopback-only DDS, own domain."""
     env = dict(os.environ)
     if extra:
         env.update(extra)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    loopback_env(env)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     env['PYTHONUNBUFFERED'] = '1'

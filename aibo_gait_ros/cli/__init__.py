@@ -1,8 +1,9 @@
 """The ``aibo-gait`` command: the main job, single-gait evaluation, reports, benchmarks.
 
 Every subcommand keeps DDS discovery on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=
-LOCALHOST``), picks a per-run ``ROS_DOMAIN_ID`` and moves Fast DDS's data over UDP on loopback
-(``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``) unless the user set them.
+LOCALHOST``), picks a per-run ``ROS_DOMAIN_ID`` and sets ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``
+unless the user set them; with discovery LOCALHOST and no DDS settings of the user's own, the
+loopback profile (``config/dds/loopback.xml``) binds every DDS socket to 127.0.0.1.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.core.paths import config_dir
 
 #: subcommand -> (module with add_arguments(parser) and run(args) -> int, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -33,6 +35,56 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 LOCAL_DDS = ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS', 'ROS_DOMAIN_ID')
 
 
+#: the variable Fast DDS 2.14 (Jazzy's) reads its default profile file from
+PROFILES_FILE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+#: settings with which the user configures DDS themselves: with any of them set (or a
+#: DEFAULT_FASTRTPS_PROFILES.xml in the working directory, which Fast DDS loads too) the
+#: loopback profile is not applied. FASTDDS_DEFAULT_PROFILES_FILE is Fast DDS 3's name.
+USER_DDS = (PROFILES_FILE, 'FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_STATIC_PEERS',
+            'ROS_DISCOVERY_SERVER')
+#: the profile's discovery range for rmw_fastrtps_cpp: leave the participant as the profile
+#: makes it (LOCALHOST would add a shared-memory and an unrestricted UDPv4 transport)
+PROFILE_RANGE = 'SYSTEM_DEFAULT'
+
+
+def loopback_profile() -> Path:
+    """The Fast DDS profile that binds every DDS socket to 127.0.0.1."""
+    return config_dir() / 'dds' / 'loopback.xml'
+
+
+def _is_loopback_profile(value: str | None) -> bool:
+    return bool(value) and Path(value).resolve() == loopback_profile().resolve()
+
+
+def apply_loopback_profile(env: dict[str, str] | None = None) -> bool:
+    """Bind every DDS socket to 127.0.0.1 if discovery is LOCALHOST and DDS is the user's
+    no further; True if the loopback profile applies.
+
+    Applying it sets ``FASTRTPS_DEFAULT_PROFILES_FILE`` to :func:`loopback_profile` and the
+    discovery range to :data:`PROFILE_RANGE`. An environment that already holds the profile
+    (from an outer ``aibo-gait``) keeps it with LOCALHOST or :data:`PROFILE_RANGE`; with any
+    other discovery range the user's choice wins and the profile is removed. It is not
+    applied with any of :data:`USER_DDS`, a ``DEFAULT_FASTRTPS_PROFILES.xml`` in the working
+    directory, or another ``RMW_IMPLEMENTATION`` than ``rmw_fastrtps_cpp``. Mutates ``env``
+    (default: ``os.environ``).
+    """
+    env = os.environ if env is None else env
+    scope = env.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    if _is_loopback_profile(env.get(PROFILES_FILE)):
+        if scope in ('LOCALHOST', PROFILE_RANGE):
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = PROFILE_RANGE
+            return True
+        del env[PROFILES_FILE]
+        return False
+    if (scope != 'LOCALHOST' or any(env.get(k) for k in USER_DDS)
+            or env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp'
+            or Path('DEFAULT_FASTRTPS_PROFILES.xml').is_file()):
+        return False
+    env[PROFILES_FILE] = str(loopback_profile())
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = PROFILE_RANGE
+    return True
+
+
 def ensure_local_dds(env: dict[str, str] | None = None) -> dict[str, str]:
     """Set loopback-only discovery, a per-run domain id and UDP transport unless already chosen.
 
@@ -41,10 +93,12 @@ def ensure_local_dds(env: dict[str, str] | None = None) -> dict[str, str]:
     """
     env = os.environ if env is None else env
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    # UDP on loopback instead of Fast DDS's shared memory: the learn graph ran at 1.90x / 2.13x
-    # real time against 1.45x / 1.82x, alternated, with 14 % less CPU per sim second
-    # (docs/benchmarks.md), and a process restarted after kill -9 cannot be left
-    # matched but deaf on a stale shared-memory port (eProsima/Fast-DDS #5053).
+    # UDP instead of Fast DDS's shared memory, so that a process restarted after kill -9
+    # cannot be left matched but deaf on a stale shared-memory port (eProsima/Fast-DDS #5053).
+    # It acts where Fast DDS's built-in transports do: with discovery SUBNET or SYSTEM_DEFAULT
+    # and no profile of the user's. The loopback profile turns them off (its one transport is
+    # UDPv4 on 127.0.0.1), and with discovery LOCALHOST rmw_fastrtps_cpp installs transports
+    # of its own (shared memory and UDPv4) and reads it not at all.
     env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     if 'ROS_DOMAIN_ID' not in env:
         env['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
@@ -71,6 +125,7 @@ def run_tests(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     env = ensure_local_dds(dict(os.environ))
+    apply_loopback_profile(env)
     # -P: the checkout's aibo_gait_ros (without generated interfaces) must not shadow the
     # installed package.
     targets = [] if any(not a.startswith('-') for a in args.pytest_args) else [str(root / 'test')]
@@ -108,9 +163,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return 2
-    # which of them this run picked, not the user: `learn --part` needs the user's domain id
-    args.dds_picked = frozenset(k for k in LOCAL_DDS if k not in os.environ)
+    # which of them this run picked, not the user: `learn --part` needs the user's domain id;
+    # the profile file when the loopback profile applies
+    picked = {k for k in LOCAL_DDS if k not in os.environ}
     ensure_local_dds()
+    if apply_loopback_profile():
+        picked.add(PROFILES_FILE)
+    args.dds_picked = frozenset(picked)
     try:
         return int(runners[args.command](args) or 0)
     except AiboGaitError as exc:

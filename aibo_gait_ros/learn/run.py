@@ -136,14 +136,19 @@ def final_evaluation(opts: LearnOptions, out: Path, repeats: int) -> dict:
 
 def dds_line(picked: Collection[str] = ()) -> str:
     """The DDS settings the run's processes get; ``picked``: the variables the CLI chose
-    because the user had not (cli.ensure_local_dds)."""
+    because the user had not (cli.ensure_local_dds), with FASTRTPS_DEFAULT_PROFILES_FILE
+    when the loopback profile binds every DDS socket to 127.0.0.1 (cli.apply_loopback_profile;
+    discovery LOCALHOST is then carried out by the profile)."""
     domain = os.environ.get('ROS_DOMAIN_ID')
-    scope = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    loopback = 'FASTRTPS_DEFAULT_PROFILES_FILE' in picked
+    scope = 'LOCALHOST' if loopback else os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
     return (f'  DDS: ROS_DOMAIN_ID={domain}'
             + (' (picked for this run)' if 'ROS_DOMAIN_ID' in picked else '')
             + f', discovery {scope}'
             + (' (the default: this machine only)'
-               if 'ROS_AUTOMATIC_DISCOVERY_RANGE' in picked else ''))
+               if 'ROS_AUTOMATIC_DISCOVERY_RANGE' in picked else '')
+            + (f', sockets on 127.0.0.1 only ({os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]})'
+               if loopback else ''))
 
 
 def learn(opts: LearnOptions, *, picked: Collection[str] = ()) -> int:
@@ -221,7 +226,8 @@ def _learn(opts: LearnOptions, out: Path, picked: Collection[str]) -> int:
           f'scenario {opts.scenario}, optimizer {opts.optimizer}, '
           f'{opts.max_evaluations} evaluations -> {out}', flush=True)
     print(dds_line(picked), flush=True)
-    if opts.part != 'all' and os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST':
+    if opts.part != 'all' and ('FASTRTPS_DEFAULT_PROFILES_FILE' in picked or os.environ.get(
+            'ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'):
         print('  discovery LOCALHOST: only parts on this machine meet; on several '
               'machines set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET', flush=True)
     if not opts.runs_manager:
