@@ -23,6 +23,11 @@
            whole port block of a domain (7400 + 250 * domain + 10 + 2 * id), so every
            participant on this machine is announced to, however many there are -->
       <maxInitialPeersRange>120</maxInitialPeersRange>
+      <!-- every sample goes over UDP (no shared memory): with the kernel's default 208 KB
+           a 20-evaluation learn run lost 0 to 163 of its ~43 000 datagrams to full receive
+           buffers (reliable topics resend them after the next heartbeat), with 4 MB none;
+           the kernel caps the size at net.core.rmem_max -->
+      <receiveBufferSize>4194304</receiveBufferSize>
     </transport_descriptor>
   </transport_descriptors>
 
