@@ -309,9 +309,11 @@ class CdrReader:
     Sequences and arrays come back as tuples, strings as str; a sequence of messages of one
     primitive size (``builtin_interfaces/Time[]``) as one flat tuple of its elements' values
     (sec, nanosec, sec, nanosec, ...); a sequence of any other message as a tuple of views of
-    its elements, each read whole. Bytes that end before the
-    fields, or are not little-endian CDR, raise :class:`CdrError`; reading stops after the
-    last field asked for."""
+    its elements, each read whole. Reading stops after the last field asked for; whatever it
+    reads up to there must be well-formed plain little-endian CDR, or :class:`CdrError` says
+    what is not: an encapsulation header other than ``00 01``, bytes that end before the
+    fields, a count or length beyond the bytes, a string that is not UTF-8 or not one
+    NUL-terminated C string, a boolean byte other than 0 or 1."""
 
     def __init__(self, msg_type: type, fields: Sequence[str]) -> None:
         self.msg_type = msg_type
@@ -330,7 +332,7 @@ class CdrReader:
         for kind, path, code, size, leaves in ops:
             if kind == _SEQ_MSG:
                 element = CdrReader._whole(leaves)
-                self._ops.append((kind, path, code, size, element, wanted(path), ()))
+                self._ops.append((kind, path, code, size, element, wanted(path), (), ()))
                 if wanted(path):
                     markers.update(_markers(path))
                 continue
@@ -339,7 +341,9 @@ class CdrReader:
             for p in ([leaf[0] for leaf in keep_leaves] if kind == _PRIM else [path] * keep):
                 markers.update(_markers(p))
             st = struct.Struct('<' + code) if kind == _PRIM else None
-            self._ops.append((kind, path, code, size, st, keep, keep_leaves))
+            # where the booleans of a primitive op lie (a merged op has fields of one size)
+            bools = tuple(i for i, c in enumerate(code) if c == '?') if kind == _PRIM else ()
+            self._ops.append((kind, path, code, size, st, keep, keep_leaves, bools))
         last = max(i for i, op in enumerate(self._ops) if op[5])
         self._ops = self._ops[:last + 1]
         self._markers = dict.fromkeys(markers)
@@ -358,9 +362,12 @@ class CdrReader:
                            f'{e}') from e
 
     def _read(self, data: bytes) -> dict[str, Any]:
-        if len(data) < 4 or data[1] != 1:
-            raise CdrError(f'{self.msg_type.__name__}: not little-endian CDR '
-                           f'({bytes(data[:4]).hex()})')
+        # the encapsulation: 00 01 is plain CDR, little endian (what every ROS 2 publisher
+        # writes); big endian, parameter lists and XCDR2 (other alignment rules) are refused.
+        # Bytes 2 and 3 are options, ignored.
+        if len(data) < 4 or data[0] != 0 or data[1] != 1:
+            raise CdrError(f'{self.msg_type.__name__}: not plain little-endian CDR '
+                           f'(encapsulation header {bytes(data[:4]).hex() or "missing"})')
         out = dict(self._markers)
         self._parse(data, 0, out)               # offsets in the body, after the 4-byte header
         return out
@@ -369,19 +376,21 @@ class CdrReader:
         """This reader's fields from body offset ``o`` into ``out``; the offset after them."""
         end = len(data) - 4
         unpack = struct.unpack_from
-        for kind, path, code, size, st, keep, leaves in self._ops:
+        for kind, path, code, size, st, keep, leaves, bools in self._ops:
             o += -o % (size if kind == _PRIM else 4)
             if kind == _PRIM:
                 if keep:
                     vals = st.unpack_from(data, o + 4)
+                    for i in bools:
+                        if data[o + 4 + i] > 1:
+                            raise CdrError(f'{self.msg_type.__name__}.{path}: boolean byte '
+                                           f'{data[o + 4 + i]} (0 or 1 expected)')
                     for leaf, first, n in leaves:
                         out[leaf] = vals[first] if n == 1 else vals[first:first - n]
                 o += st.size
             elif kind == _STR:
                 (n,) = unpack('<I', data, o + 4)
-                if n == 0 or o + 4 + n > end:
-                    raise CdrError(f'{self.msg_type.__name__}.{path}: a string of {n} bytes '
-                                   f'does not fit in {len(data)} bytes')
+                self._check_string(data, o, n, end, path)
                 if keep:
                     out[path] = bytes(data[o + 8:o + 7 + n]).decode('utf-8')
                 o += 4 + n
@@ -397,12 +406,13 @@ class CdrReader:
                         out[path] = cached[1]
                     continue
                 start, spans = o, []
+                if n > end:
+                    raise CdrError(f'{self.msg_type.__name__}.{path}: {n} strings do not fit '
+                                   f'in {len(data)} bytes')
                 for _ in range(n):
                     o += -o % 4
                     (k,) = unpack('<I', data, o + 4)
-                    if k == 0 or o + 4 + k > end:
-                        raise CdrError(f'{self.msg_type.__name__}.{path}: a string of {k} '
-                                       f'bytes does not fit in {len(data)} bytes')
+                    self._check_string(data, o, k, end, path)
                     spans.append((o + 8, o + 7 + k))
                     o += 4 + k
                 items = tuple(bytes(data[a:b]).decode('utf-8') for a, b in spans)
@@ -433,7 +443,21 @@ class CdrReader:
                                        f'not fit in {len(data)} bytes')
                     if keep:
                         out[path] = unpack('<' + code * n, data, o + 4)
+                        if code == '?' and data[o + 4:o + 4 + n].translate(None, b'\x00\x01'):
+                            raise CdrError(f'{self.msg_type.__name__}.{path}: a boolean byte '
+                                           'other than 0 or 1')
                     o += nbytes
                 elif keep:
                     out[path] = ()
         return o
+
+    def _check_string(self, data: bytes, o: int, n: int, end: int, path: str) -> None:
+        """A CDR string at body offset ``o``: its length ``n`` counts its bytes and the one
+        NUL that ends them, and they all lie inside the buffer."""
+        where = f'{self.msg_type.__name__}.{path}'
+        if n == 0 or o + 4 + n > end:
+            raise CdrError(f'{where}: a string of {n} bytes does not fit in {len(data)} bytes')
+        if data[o + 7 + n] != 0:
+            raise CdrError(f'{where}: a string of {n} bytes does not end with its NUL')
+        if data.find(b'\x00', o + 8, o + 7 + n) != -1:
+            raise CdrError(f'{where}: a string of {n} bytes holds a NUL before its end')

@@ -4,6 +4,8 @@ builds, field for field, for every interface of the package and the per-frame to
 from __future__ import annotations
 
 import math
+import random
+import struct
 from types import SimpleNamespace
 
 import numpy as np
@@ -11,8 +13,11 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from aibo_gait_ros.cdr import CdrError, CdrReader, CdrTemplate, TemplateCache, layout
-from aibo_gait_ros.conversions import (STAMP_FIELDS, EngineMessages, FrameMessages,
-                                       float_to_stamp, joint_command_msg, step_phase_msg)
+from aibo_gait_ros.bench._fuzzing import clear_message
+from aibo_gait_ros.conversions import (STAMP_FIELDS, STEP_PHASE_FIELDS, EngineMessages,
+                                       FrameMessages, float_to_stamp, joint_command_msg,
+                                       step_phase_msg)
+from aibo_gait_ros.msg import StepPhaseBatch
 from aibo_gait_ros.core.robot.config import JOINT_NAMES, LEGS
 from samples import INTERFACES, sample
 
@@ -217,8 +222,162 @@ def test_reader_refuses_truncated_and_garbage_bytes() -> None:
         for n in range(len(data) - unread):
             with pytest.raises(CdrError):
                 reader.read(data[:n])
-    with pytest.raises(CdrError, match='not little-endian CDR'):
+    with pytest.raises(CdrError, match='not plain little-endian CDR'):
         CdrReader(JointState, ('header.stamp',)).read(b'\x00\x00\x00\x00' + bytes(40))
+
+
+def _string_at(data: bytes, text: str) -> int:
+    """The offset of the CDR length of the string ``text`` in ``data``."""
+    raw = text.encode() + b'\x00'
+    i = data.index(struct.pack('<I', len(raw)) + raw)
+    return i
+
+
+@pytest.mark.parametrize('kind, reason', [
+    ('big-endian header', 'encapsulation header 0000'),
+    ('XCDR2 header', 'encapsulation header 0007'),
+    ('header byte 0 set', 'encapsulation header 0101'),
+    ('no NUL at the end', 'does not end with its NUL'),
+    ('NUL inside', 'holds a NUL before its end'),
+    ('bad UTF-8', 'cannot be read'),
+    ('string longer than the bytes', 'does not fit'),
+    ('oversized string count', 'strings do not fit'),
+    ('oversized float count', 'elements do not fit'),
+    ('boolean 2 in a sequence', 'a boolean byte other than 0 or 1'),
+    ('boolean 2 in a field', 'boolean byte 2'),
+])
+def test_reader_refuses_malformed_cdr_with_one_line(kind, reason) -> None:
+    """Each way a buffer breaks plain little-endian CDR (what rclpy's typed subscriptions
+    either drop or read with U+FFFD for bad UTF-8) is a CdrError of one line naming it,
+    never a wrong value."""
+    from aibo_gait_ros.msg import FootContacts, StepPhase
+    fc = FootContacts(names=['lf', 'rf', 'lh', 'rh'], contact=[True, False, True, False])
+    ph = sample('StepPhase')
+    data = bytearray(serialize_message(fc))
+    msg_type, fields = FootContacts, ('header.stamp', 'names', 'contact')
+    s = _string_at(bytes(data), 'rh')
+    if kind == 'big-endian header':
+        data[0:2] = b'\x00\x00'
+    elif kind == 'XCDR2 header':
+        data[0:2] = b'\x00\x07'
+    elif kind == 'header byte 0 set':
+        data[0:2] = b'\x01\x01'
+    elif kind == 'no NUL at the end':
+        data[s + 6] = ord('x')
+    elif kind == 'NUL inside':
+        data[s + 5] = 0
+    elif kind == 'bad UTF-8':
+        data[s + 4:s + 6] = b'\xc3\x28'
+    elif kind == 'string longer than the bytes':
+        data[s:s + 4] = struct.pack('<I', 1 << 20)
+    elif kind == 'oversized string count':
+        i = _string_at(bytes(data), 'lf') - 4
+        data[i:i + 4] = struct.pack('<I', 0x7FFFFFFF)
+    elif kind == 'oversized float count':
+        msg_type, fields = StepPhaseBatch, ('stamps', 'phase')
+        b = StepPhaseBatch(stamps=[float_to_stamp(1.0)], gait_ids=['g'], step_index=[1],
+                           phase=[0.5], step_start=[True], requested=[0.0] * 3,
+                           executed=[0.0] * 3)
+        data = bytearray(serialize_message(b))
+        i = data.index(struct.pack('<d', 0.5)) - 8     # the count, then 4 bytes of padding
+        assert struct.unpack_from('<I', data, i)[0] == 1
+        data[i:i + 4] = struct.pack('<I', 0xFFFFFFFF)
+    elif kind == 'boolean 2 in a sequence':
+        data[-4] = 2            # the first of the four contacts (the last bytes: 1 0 1 0)
+        assert bytes(data[-4:]) == b'\x02\x00\x01\x00'
+    elif kind == 'boolean 2 in a field':
+        msg_type, fields = StepPhase, STEP_PHASE_FIELDS
+        data = bytearray(layout(ph)[0])
+        off = layout(ph)[1]['step_start'][0]
+        data[off] = 2
+    reader = CdrReader(msg_type, fields)
+    with pytest.raises(CdrError, match=reason) as err:
+        reader.read(bytes(data))
+    assert clear_message(str(err.value)), str(err.value)
+
+
+_FUZZED = ('SensorBatch', 'StepPhaseBatch', 'StepPhase', 'FootContacts', 'JointState', 'Imu',
+           'JointTrajectory')
+
+
+def _mutant(rng: random.Random, data: bytes) -> bytes:
+    """One random corruption of ``data``: a cut, flipped bytes, an aligned uint32 (counts
+    and lengths live there) set to an extreme, a header byte, or garbage after a header."""
+    b = bytearray(data)
+    k = rng.randrange(5)
+    if k == 0:
+        return bytes(b[:rng.randrange(len(b))])
+    if k == 1:
+        for _ in range(rng.randrange(1, 4)):
+            b[rng.randrange(len(b))] = rng.randrange(256)
+    elif k == 2:
+        p = 4 + (rng.randrange(len(b) - 7) & ~3)
+        b[p:p + 4] = struct.pack('<I', rng.choice([0, 1, 2, 0x7FFFFFFF, 0xFFFFFFFF, len(b),
+                                                   rng.randrange(1 << 32)]))
+    elif k == 3:
+        b[rng.randrange(2)] = rng.randrange(256)
+    else:
+        b = bytearray(b'\x00\x01\x00\x00' + rng.randbytes(rng.randrange(200)))
+    return bytes(b)
+
+
+@pytest.mark.parametrize('name', _FUZZED)
+def test_reader_on_random_corruptions_agrees_with_rclpy(name: str) -> None:
+    """3,000 seeded corruptions of each per-frame and batch type a node reads raw: the reader
+    either refuses with a one-line CdrError or reads fields that rclpy's own deserializer
+    reads identically from the same bytes (where rclpy can read them at all): never another
+    exception, never a value rclpy would not give."""
+    from rclpy.serialization import deserialize_message as rclpy_read
+    from aibo_gait_ros import conversions as c
+    msg = sample(name) if name in INTERFACES else _std_messages().get(name)
+    fields = {'SensorBatch': c.SENSOR_BATCH_FIELDS, 'StepPhaseBatch': c.STEP_PHASE_BATCH_FIELDS,
+              'StepPhase': c.STEP_PHASE_FIELDS, 'FootContacts': c.FOOT_CONTACTS_FIELDS,
+              'JointState': c.JOINT_STATE_FIELDS, 'Imu': c.IMU_FIELDS,
+              'JointTrajectory': ('header.stamp', 'joint_names', 'points')}[name]
+    if msg is None:                     # Imu
+        from sensor_msgs.msg import Imu
+        msg = Imu()
+        msg.linear_acceleration.z = 9.81
+    reader = CdrReader(type(msg), fields)
+    rng = random.Random(f'cdr-{name}')
+    good = serialize_message(msg)
+    refused = agreed = 0
+    for _ in range(3000):
+        data = _mutant(rng, good)
+        try:
+            view = reader.read(data)
+        except CdrError as exc:
+            assert clear_message(str(exc)), str(exc)
+            refused += 1
+            continue
+        try:
+            theirs = rclpy_read(data, type(msg))
+        except Exception:    # noqa: BLE001 - rclpy refuses with plain RuntimeErrors
+            continue         # (it reads every field: a corruption after the ones read)
+        for f in fields:
+            _same_field(view, theirs, f)
+        agreed += 1
+    # both outcomes occur: the corruptions are neither all fatal nor all harmless
+    assert refused > 300 and agreed > 30, (refused, agreed)
+
+
+def _same_field(view, msg, path: str) -> None:
+    got, want = view, msg
+    for part in path.split('.'):
+        got, want = getattr(got, part), getattr(want, part)
+    if hasattr(want, 'get_fields_and_field_types'):
+        _same(got, want)
+    elif isinstance(want, (str, bool, int, float)):
+        assert got == want or (want != want and got != got), path      # NaN is NaN
+    elif len(want) and hasattr(want[0], 'get_fields_and_field_types'):
+        if hasattr(want[0], 'sec'):            # Time[]: flat (sec, nanosec, ...)
+            assert tuple(got) == tuple(v for t in want for v in (t.sec, t.nanosec)), path
+        else:
+            assert len(got) == len(want), path
+            for g, w in zip(got, want):
+                _same(g, w)
+    else:
+        assert tuple(got) == pytest.approx(tuple(want), nan_ok=True), path
 
 
 def test_sensor_batch_bytes_are_the_frames_and_read_back_field_for_field() -> None:
