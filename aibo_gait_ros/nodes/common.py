@@ -5,9 +5,14 @@ Every node started through :func:`run_node` has the parameter :data:`EXECUTOR`:
 ``rclpy.experimental.EventsExecutor``, whose per-message cost is a fraction of it (the executor
 loop runs in C++). The EventsExecutor's ``spin()`` fires no timer with these wheels, so it is
 spun with ``spin_once`` in a loop, which fires them (steady and sim time).
+
+Either way a subscription callback that raises on its message does not end the node
+(:class:`InputGuard`): rclpy's own ``/clock`` callback raises ValueError on a stamp with
+negative seconds, which ended every node with ``use_sim_time`` at the first such message.
 """
 from __future__ import annotations
 
+import inspect
 import os
 import re
 import signal
@@ -24,6 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from aibo_gait_ros.cdr import CdrError, CdrReader
+from aibo_gait_ros.conversions import InputMessageError
 from aibo_gait_ros.core.errors import AiboGaitError
 from aibo_gait_ros.nodes import EXECUTORS
 from aibo_gait_ros.nodes.parameters import Param, declare
@@ -63,12 +69,15 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         else:
             executor = SingleThreadedExecutor()
         executor.add_node(node)
-        if kind == 'events' and executor_factory is None:
-            context = node.context
-            while context.ok():
-                executor.spin_once(timeout_sec=1.0)
-        else:
-            executor.spin()
+        guard = InputGuard(node)
+        context = node.context
+        # spin_once in a loop instead of spin(): the events executor fires timers only so,
+        # and the guard wraps the subscriptions a callback creates (the start-up gate's)
+        # before their first message
+        timeout = 1.0 if kind == 'events' and executor_factory is None else None
+        while context.ok():
+            guard.wrap_new()
+            executor.spin_once(timeout_sec=timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
@@ -100,6 +109,70 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         print(exit_reason[1], file=sys.stderr)
         return exit_reason[0]
     return 0
+
+
+class InputGuard:
+    """Keeps a node up when a subscription callback raises on its message.
+
+    Every subscription's callback is wrapped (:meth:`wrap_new`, called before each spin, also
+    wraps the ones created since): an exception out of it drops that message with one
+    warning line naming the topic and the reason, at most once a second per topic and kind
+    of exception (:class:`Warnings`), and the node goes on with the next message. The
+    package's own checks raise :class:`~aibo_gait_ros.conversions.InputMessageError`,
+    :class:`~aibo_gait_ros.cdr.CdrError` or an
+    :class:`~aibo_gait_ros.core.errors.AiboGaitError`, whose text is the reason; anything else
+    is named by its type, so that a surprise stays visible in the log. Why: rclpy itself
+    raises in callbacks it owns (``/clock`` with negative seconds), and one bad message from
+    any publisher must not cost a robot its running evaluation. Once the context is shutting
+    down, exceptions pass (a publish after Ctrl-C ends the spin as before). Timers and
+    services are not wrapped: their exceptions end the node as rclpy's spin would.
+    """
+
+    #: the marker of a wrapped callback
+    _MARK = '_aibo_input_guard'
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.warnings = Warnings(node.get_logger())
+        self._count = -1
+
+    def wrap_new(self) -> None:
+        subs = list(self.node.subscriptions)
+        if len(subs) == self._count:
+            return
+        self._count = len(subs)
+        for sub in subs:
+            if not getattr(sub.callback, self._MARK, False):
+                sub.callback = self._wrap(sub.callback, sub.topic_name)
+
+    def _wrap(self, callback: Callable, topic: str) -> Callable:
+        if inspect.iscoroutinefunction(callback):
+            async def guarded_async(*args):
+                try:
+                    return await callback(*args)
+                except Exception as exc:  # noqa: BLE001 - the point of the guard
+                    self._drop(topic, exc)
+                    return None
+            setattr(guarded_async, self._MARK, True)
+            return guarded_async
+
+        def guarded(*args):
+            try:
+                return callback(*args)
+            except Exception as exc:  # noqa: BLE001 - the point of the guard
+                self._drop(topic, exc)
+                return None
+        setattr(guarded, self._MARK, True)
+        return guarded
+
+    def _drop(self, topic: str, exc: Exception) -> None:
+        if not self.node.context.ok():
+            raise exc
+        clear = isinstance(exc, (InputMessageError, CdrError, AiboGaitError))
+        text = ' '.join(str(exc).split())[:300] or '(no message)'
+        reason = text if clear else f'{type(exc).__name__}: {text}'
+        self.warnings.warn(f'{topic}: dropped a message: {reason}',
+                           kind=f'{topic} {type(exc).__name__}')
 
 
 def _quiet_sigint() -> None:
