@@ -39,13 +39,23 @@ MessageLike = Any
 # --- time ------------------------------------------------------------------------------
 
 def stamp_to_float(stamp: Time) -> float:
-    """builtin_interfaces/Time -> seconds."""
+    """builtin_interfaces/Time -> seconds; InputMessageError for nanoseconds of a second or
+    more (no time: read as one, it would lie up to 4.3 s ahead of its seconds)."""
+    if stamp.nanosec >= 1_000_000_000:
+        raise InputMessageError(_bad_nanosec(stamp.sec, stamp.nanosec))
     return stamp.sec + stamp.nanosec * 1e-9
 
 
 def time_to_ns(stamp: Time) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds (exact, for comparing stamps)."""
+    """builtin_interfaces/Time -> integer nanoseconds (exact, for comparing stamps);
+    InputMessageError as :func:`stamp_to_float`."""
+    if stamp.nanosec >= 1_000_000_000:
+        raise InputMessageError(_bad_nanosec(stamp.sec, stamp.nanosec))
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _bad_nanosec(sec: int, nanosec: int) -> str:
+    return f'stamp {sec} s {nanosec} ns: nanoseconds must be below 1e9'
 
 
 def ns_to_stamp(ns: int) -> Time:
@@ -96,7 +106,7 @@ def msg_to_gait(msg: GaitParameters, schema: GaitSchema | None = None) -> GaitSe
     """
     schema = schema or load_schema()
     names, values = list(msg.names), list(msg.values)
-    source = f'gait_parameters {msg.gait_id!r}'
+    source = f'gait_parameters {_short(msg.gait_id)}'
     if not msg.gait_id:
         raise GaitParameterError(f'{source}: empty gait_id')
     if len(names) != len(values):
@@ -104,9 +114,21 @@ def msg_to_gait(msg: GaitParameters, schema: GaitSchema | None = None) -> GaitSe
             f'{source}: {len(names)} names but {len(values)} values')
     dup = _first_duplicate(names)
     if dup is not None:
-        raise GaitParameterError(f'{source}: parameter {dup!r} given twice')
+        raise GaitParameterError(f'{source}: parameter {_short(dup)} given twice')
     checked = validate_gait(dict(zip(names, values)), schema, source=source)
     return GaitSet(gait_id=msg.gait_id, values=checked)
+
+
+def _short(name: str, width: int = 40) -> str:
+    """``name`` quoted for a one-line message, cut to ``width`` characters (a message's
+    names can be of any length)."""
+    return repr(name if len(name) <= width else name[:width - 3] + '...')
+
+
+def _names(names: Sequence[str], most: int = 4) -> str:
+    """Up to ``most`` names for a one-line message, each cut by :func:`_short`."""
+    out = ', '.join(_short(n) for n in list(names)[:most])
+    return out + (f' and {len(names) - most} more' if len(names) > most else '')
 
 
 def _first_duplicate(items: Iterable[str]) -> str | None:
@@ -399,10 +421,13 @@ BATCH_STAMP_FIELDS = ('stamps',)
 
 def _stamp_values(msg: MessageLike) -> Sequence[int]:
     """(sec, nanosec, sec, nanosec, ...) of a batch's stamps: a raw view holds them flat, a
-    message as Time objects."""
+    message as Time objects; InputMessageError for nanoseconds of a second or more."""
     s = msg.stamps
     if len(s) and hasattr(s[0], 'sec'):
-        return _stamp_pairs(s)
+        s = _stamp_pairs(s)
+    if len(s) and max(s[1::2]) >= 1_000_000_000:
+        k = next(i for i in range(1, len(s), 2) if s[i] >= 1_000_000_000)
+        raise InputMessageError(f'frame {k // 2}: {_bad_nanosec(s[k - 1], s[k])}')
     return s
 
 
@@ -445,12 +470,12 @@ def _columns(names: Sequence[str], needed: Sequence[str], topic: str, what: str,
     names = list(names)
     dup = _first_duplicate(names)
     if dup is not None:
-        raise InputMessageError(f'{topic}: {what} {dup!r} given twice')
+        raise InputMessageError(f'{topic}: {what} {_short(dup)} given twice')
     index = {n: i for i, n in enumerate(names)}
     missing = [n for n in needed if n not in index]
     if missing:
         unknown = sorted(set(names) - set(known)) if known else []
-        extra = f' (unknown names: {", ".join(unknown[:4])})' if unknown else ''
+        extra = f' (unknown names: {_names(unknown)})' if unknown else ''
         raise InputMessageError(f'{topic}: {what}(s) {", ".join(missing)} missing{extra}')
     return [index[n] for n in needed]
 
@@ -505,14 +530,23 @@ MAX_MOTION = 10.0
 
 def _check_phase_values(topic: str, phase: Any, motion: Any) -> None:
     """InputMessageError unless every phase is in [0, 1] and every requested or executed
-    motion component finite with magnitude at most MAX_MOTION."""
+    motion component finite with magnitude at most MAX_MOTION; it names the first value that
+    is not (and how many are not), so that it stays one short line for any batch."""
     ph = np.asarray(phase, dtype=float)
-    if not np.all((ph >= 0.0) & (ph <= 1.0)):
-        raise InputMessageError(f'{topic}: phase must be in [0, 1], got {ph.tolist()}')
+    bad = ~((ph >= 0.0) & (ph <= 1.0))
+    if bad.any():
+        raise InputMessageError(f'{topic}: phase must be in [0, 1], got '
+                                f'{ph[bad][0]:g}{_of(bad)}')
     mv = np.asarray(motion, dtype=float)
-    if not np.all(np.abs(mv) <= MAX_MOTION):   # False for NaN too
+    bad = ~(np.abs(mv) <= MAX_MOTION)        # True for NaN too
+    if bad.any():
         raise InputMessageError(f'{topic}: requested/executed motion must be finite and at most '
-                                f'{MAX_MOTION:g} in magnitude, got {mv.tolist()}')
+                                f'{MAX_MOTION:g} in magnitude, got {mv[bad][0]:g}{_of(bad)}')
+
+
+def _of(bad: np.ndarray) -> str:
+    n = int(np.count_nonzero(bad))
+    return f' ({n} of {bad.size} values wrong)' if bad.size > 1 else ''
 
 
 def step_phase_batch_to_samples(msg: MessageLike) -> list[PhaseSample]:
@@ -541,8 +575,14 @@ def joint_trajectory_to_commands(msg: JointTrajectory, joint_names: Sequence[str
     points of another length, points not one frame apart, or non-finite targets."""
     names = list(msg.joint_names)
     if sorted(names) != sorted(joint_names) or len(set(names)) != len(names):
-        raise InputMessageError(f'joint_command_batch: joint names {names} are not '
-                                f'{list(joint_names)}')
+        dup = _first_duplicate(names)
+        unknown = [n for n in names if n not in joint_names]
+        missing = [n for n in joint_names if n not in names]
+        why = (f'joint {_short(dup)} given twice' if dup is not None else
+               f'unknown joint(s) {_names(unknown)}' if unknown else
+               f'joint(s) {", ".join(missing)} missing')
+        raise InputMessageError(f'joint_command_batch: {why} (the {len(joint_names)} joints '
+                                f'{joint_names[0]} ... {joint_names[-1]} are expected)')
     if not msg.points:
         raise InputMessageError('joint_command_batch: no points')
     order = [names.index(n) for n in joint_names]
@@ -604,7 +644,7 @@ def foot_contacts_to_bools(msg: MessageLike, legs: Sequence[str]) -> tuple[bool,
     missing = [leg for leg in legs if leg not in index]
     if missing:
         raise InputMessageError(f'foot_contacts: paw(s) {", ".join(missing)} missing '
-                                f'(got {", ".join(names) or "none"})')
+                                f'(got {_names(names) or "none"})')
     return tuple(bool(contact[index[leg]]) for leg in legs)
 
 

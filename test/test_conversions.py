@@ -78,3 +78,57 @@ def test_step_phases_with_impossible_values_are_refused(field, value, reason):
         setattr(batch, field, arr)
     with pytest.raises(InputMessageError, match=reason):
         step_phase_batch_to_samples(batch)
+
+
+def test_a_stamp_whose_nanoseconds_reach_a_second_is_refused():
+    """builtin_interfaces/Time with nanosec >= 1e9 is no time (read as one it lies up to 4.3 s
+    ahead of its seconds): stamp_to_float, time_to_ns and the batch stamp readers refuse it
+    with an InputMessageError naming it; 999,999,999 ns is still a time."""
+    from builtin_interfaces.msg import Time
+
+    from aibo_gait_ros.conversions import (InputMessageError, batch_stamps, batch_stamps_ns,
+                                           time_to_ns)
+    from aibo_gait_ros.msg import StepPhaseBatch
+    assert time_to_ns(Time(sec=3, nanosec=999_999_999)) == 3_999_999_999
+    for bad in (1_000_000_000, 2**32 - 1):
+        with pytest.raises(InputMessageError, match=f'stamp 3 s {bad} ns: nanoseconds'):
+            stamp_to_float(Time(sec=3, nanosec=bad))
+        with pytest.raises(InputMessageError, match='nanoseconds must be below 1e9'):
+            time_to_ns(Time(sec=3, nanosec=bad))
+        batch = StepPhaseBatch(stamps=[Time(sec=3), Time(sec=3, nanosec=bad)])
+        for read in (batch_stamps, batch_stamps_ns):
+            with pytest.raises(InputMessageError, match='frame 1: stamp 3 s'):
+                read(batch)
+
+
+def test_refusals_of_huge_or_long_inputs_stay_one_short_line():
+    """The reasons name the first bad value or a few names cut short, whatever the input's
+    size: 1,000 NaN phases, a joint or paw named by 5,000 characters, a gait id as long."""
+    from aibo_gait_ros.bench._fuzzing import clear_message
+    from aibo_gait_ros.conversions import (InputMessageError, foot_contacts_to_bools,
+                                           joint_trajectory_to_commands,
+                                           step_phase_batch_to_samples)
+    from aibo_gait_ros.core.robot.config import JOINT_NAMES
+    from aibo_gait_ros.msg import FootContacts, StepPhaseBatch
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    n = 1000
+    batch = StepPhaseBatch(stamps=[float_to_stamp(1 + 0.008 * k) for k in range(n)],
+                           gait_ids=['g'] * n, step_index=[0] * n, phase=[math.nan] * n,
+                           step_start=[False] * n, requested=[0.0] * 3 * n,
+                           executed=[0.0] * 3 * n)
+    long = 'x' * 5000
+    traj = JointTrajectory(joint_names=[long, *JOINT_NAMES[1:]],
+                           points=[JointTrajectoryPoint(positions=[0.0] * 12)])
+    paws = FootContacts(names=[long] * 100, contact=[True] * 100)
+    gait = gait_to_msg(_gait())
+    gait.gait_id = long
+    gait.names, gait.values = list(gait.names), list(gait.values)
+    gait.values[0] = math.nan
+    for call, reason in ((lambda: step_phase_batch_to_samples(batch), r'got nan \(1000 of 1000'),
+                         (lambda: joint_trajectory_to_commands(traj, JOINT_NAMES),
+                          "unknown joint\\(s\\) 'xxx"),
+                         (lambda: foot_contacts_to_bools(paws, ('lh', 'rh')), 'and 96 more'),
+                         (lambda: msg_to_gait(gait), 'is not finite')):
+        with pytest.raises((InputMessageError, GaitParameterError), match=reason) as err:
+            call()
+        assert clear_message(str(err.value)), str(err.value)
