@@ -1,8 +1,10 @@
 """Fuzzing surfaces of every topic a node subscribes to, and of ``fitness_assessor/pause``.
 
-The real nodes run as processes in a ROS domain of their own (leased machine-wide like the
-test suite's, discovery on loopback), each group of nodes in its own namespace, so that the
-fuzzer alone decides what each node reads:
+The real nodes run as processes in a ROS domain of their own (leased from the test suite's
+pool, discovery on loopback), each group of nodes in its own namespace, so that the fuzzer
+alone decides what each node reads. The robot's nodes run on sim time, as in the learn graph:
+the fuzzer publishes their ``clock`` with the valid traffic, the robot's time that their time
+sanity (``stamp_horizon``) judges stamps against.
 
 ===========  =======================================  ==========================================
 namespace    nodes                                    topics fuzzed
@@ -20,43 +22,47 @@ fz_clock     motion_requester (use_sim_time)          clock
 ===========  =======================================  ==========================================
 
 Each group walks valid traffic through its nodes — a simulated walk of the ERS-7 start gait
-(``core.trial``) for the odometry and the assessor, sensor batches answered by the engine,
-fitness reports the manager tells, command batches the bridge steps, a clock the requester's
-timer runs on — and interleaves the malformed inputs with it: typed messages with NaN, inf,
-huge or negative values, arrays of the wrong length, unknown or duplicate names, stamps far in
-the future or the past, and raw CDR bytes (``Publisher.publish`` of ``bytes``) cut short, with
-oversized counts and lengths, a wrong encapsulation header, bad UTF-8 or a string without its
-NUL. Never an empty payload: Fast DDS then stalls the sending writer's reliable stream (the
-node never sees it).
+(``core.trial``) for the odometry and the assessor, sensor batches the engine answers, fitness
+reports the manager tells, commands the bridge steps, a clock the requester's timer runs on —
+and interleaves the malformed inputs with it: typed messages with NaN, inf, huge or negative
+values, arrays of the wrong length, unknown or duplicate names, stamps far in the future or
+the past or with nanoseconds beyond a second, forged reports and steps of gaits never walked,
+pause calls in and out of order, and raw CDR bytes (``Publisher.publish`` of ``bytes``) cut
+short, with oversized counts and lengths, a wrong encapsulation header, bad UTF-8 or a string
+without its NUL. Never an empty payload: Fast DDS then stalls the sending writer's reliable
+stream, and the node never sees it.
 
-Every input is classified by the code path its node runs on it, in this process: the raw
-reader (:class:`~aibo_gait_ros.cdr.CdrReader`) and the conversion for the raw-read topics,
-rclpy's deserializer (what rmw_fastrtps drops before the node: it drops a sample it cannot
-read, and reads bad UTF-8 as U+FFFD) and the conversion for the typed ones. A refusal must be
-a clear one-line message (``rejected``); the rest is taken (``accepted``). Then the nodes must
-show that nothing else happened:
+Every input is judged by what its node does with it, run in this process on the bytes the
+node receives (Fast DDS pads a payload to a multiple of 4 bytes): the raw reader
+(:class:`~aibo_gait_ros.cdr.CdrReader`), the conversion and the time sanity for the raw-read
+topics; rclpy's deserializer (rmw_fastrtps drops what it cannot read, and reads bad UTF-8 as
+U+FFFD), then the conversion and the time sanity, for the typed ones; the manager's own line
+for each report it ignores. A refusal must be one clear line (``rejected``); the rest is taken
+as valid (``accepted``). Then the nodes must show that nothing else happened:
 
-- every node process is alive, its log holds no traceback and every warning or error in it
-  is one line (rmw's own ``sequence size exceeds remaining buffer`` lines included);
+- every node process is alive, its log holds no traceback, and every warning or error in it
+  is one line (rmw's "sequence size exceeds remaining buffer" and rcutils' block for a dropped
+  sample excepted: rmw prints them, unthrottled, for every sample it drops);
 - it still serves the valid traffic correctly, checked after every round of inputs: the
   odometry's steps and the assessor's reports are the core's (``OdometryEstimator``,
-  ``FitnessAssessor``) on the valid traffic alone, bit for bit; the engine answers every
-  valid batch, with the valid request and gait only, and its hold for the next gait still
-  works; the manager tells the optimizer exactly the valid reports (``history.csv``) and
-  dispatches at sane take-over stamps; the bridge steps every valid command and counts
-  exactly the commands it had to refuse; the requester's timer runs on the valid clock;
+  ``FitnessAssessor``) on the valid traffic alone, bit for bit, also after the pause calls;
+  the engine answers every valid batch with valid targets, the valid requests and gaits only,
+  and its two holds still work; the manager tells the optimizer exactly the valid reports
+  (``history.csv``) and dispatches at their stamps + handoff_delay; the bridge steps every
+  valid command and counts exactly the commands it refused; the requester's timer publishes
+  the scenario's request on the valid clock;
 - its resident memory (``VmRSS``) after the inputs exceeds the one after the warm-up by less
   than :data:`RSS_GROWTH_MIB`.
 
-Inputs are paced so that none is lost to a queue: a round never holds more inputs than half
-the reader's queue, and it ends with a valid message whose answer shows that the node has read
+Inputs are paced so that none is lost to a queue: a round holds fewer inputs than half the
+reader's queue and ends with a valid message whose answer shows that the node has read
 everything before it (the same writer, so in order). The depth-1 readers (the engine's
 ``gait_parameters`` and ``fitness/progress``, the requester's ``/clock``) get one input per
-round, the gaits acknowledged by the engine's log line for each, the others by an answered
-sensor batch (clock: a timer tick) published after them.
+round: a gait is acknowledged by the engine's log line for it, the others by the answer to
+valid traffic published after them.
 
-A failed check counts as one failure (the first few kept, with the inputs of its round) and
-ends its group: the state it left cannot be compared any further.
+A failed check counts as one failure, naming the inputs since the last passed check (those
+stamped far ahead first), and ends its group: the state it left cannot be compared further.
 """
 from __future__ import annotations
 
@@ -130,9 +136,10 @@ from aibo_gait_ros.msg import (BackSwitchEdge, FitnessProgress, FitnessReport, F
                                GaitParameters, SensorBatch, StepOdometry, StepPhase,
                                StepPhaseBatch)
 
-#: MiB a node's VmRSS may grow from the end of its warm-up to the end of its inputs. A node
-#: that keeps a little of every input (a dict entry, a log kind) grows by tens of bytes per
-#: input: 1,000 inputs stay far below this, 100,000 do not.
+#: MiB a node's VmRSS may grow from the end of its warm-up to the end of its inputs: measured
+#: 0.2–4 MiB for 1,000 inputs a surface (the allocator's and the logs' first use) and 0.2–14.4
+#: MiB for 20,000 (the most: the batch assessor's step results, filled with forged ones to their
+#: bound of 4,096); a node that kept a kilobyte of every input would grow by 20 MiB per 20,000.
 RSS_GROWTH_MIB = 24.0
 #: s a check waits for an answer before it counts as a failure
 ANSWER_TIMEOUT = 5.0
@@ -141,8 +148,8 @@ WALK_SECONDS = 6.0
 TRANSITION, ASSESS = 0.5, 2.0
 #: the walk's first stamp (s): far-past stamps lie before it
 WALK_START = 100.0
-#: s past the newest input beyond which a stamp is far in the future (the fuzzer's are 3600 s
-#: and more: 2^31 − 1 s is the largest a builtin_interfaces/Time holds)
+#: s: the least a far-future stamp lies ahead of the robot's time (2^31 − 1 s, the most a
+#: builtin_interfaces/Time holds, is one of them)
 FAR_FUTURE = 3600.0
 #: s: every node's stamp_horizon, the time sanity (a stamp further ahead of the node clock, the
 #: bridge's newest frame, is refused)
@@ -207,6 +214,7 @@ class NodeProc:
             cwd=workdir, start_new_session=True)
         self._read = 0
         self.rss_warm: int | None = None
+        self.rss_final: int | None = None
 
     def alive(self) -> bool:
         return self.popen.poll() is None
@@ -505,9 +513,27 @@ def typed(msg_type, m) -> tuple[str | None, Any]:
     if not isinstance(m, bytes):
         return None, m
     try:
-        return None, deserialize_message(on_the_wire(m), msg_type)
+        with _c_stderr_silenced():
+            return None, deserialize_message(on_the_wire(m), msg_type)
     except Exception as exc:   # noqa: BLE001 - rclpy raises plain RuntimeErrors
         return f'rmw drops the sample: {" ".join(str(exc).split())[:200]}', None
+
+
+@contextlib.contextmanager
+def _c_stderr_silenced():
+    """The typesupport prints a line to the process's stderr for every sample it cannot read
+    (the nodes' logs keep theirs): this process's own checks of 20,000 inputs would bury the
+    benchmark's table in them."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
 
 
 def _odd_stamp(rng: random.Random, now: float):
@@ -1301,35 +1327,41 @@ class BatchGroup(Group):
 
     def _pause_storm(self, camp: Campaign, inputs: Inputs, seg: Segment, ed) -> None:
         """n calls of ~/pause, in and out of order, with and without their edges, some edges
-        stamped far away; then pairs of clean press and release at the walk's last stamp until
-        the edges left over are used up. Every call must be answered with one line, at a stamp
-        no further ahead than FAR_FUTURE of the walk; the walk after it must be assessed as the
-        core assesses it after one clean press and release."""
+        stamped far away, some calls not waited for; then pairs of clean press and release at
+        the walk's last stamp until the edges left over are used up. Every call must be
+        answered with one line, at a stamp no further than the horizon ahead of the walk's
+        last; the walk after it must be assessed as the core assesses it after one clean press
+        and release."""
         d, rng = camp.driver, camp.rng
         client = d.node.create_client(SetBool, self.topic('fitness_assessor/pause'))
         if not d.spin_until(client.service_is_ready, 20.0):
             inputs.fail(self.surfaces, f'{self.ns}: fitness_assessor/pause never came up')
         last = seg.t[-1]
+        unwaited: list = []
 
-        def call(value: bool, what: str) -> str:
-            fut = client.call_async(SetBool.Request(data=value))
-            if not d.spin_until(fut.done, ANSWER_TIMEOUT):
-                camp.alive(self, inputs)
-                inputs.fail(['fitness_assessor/pause'], f'pause({value}) after {what}: no answer')
+        def answered(value: bool, what: str, fut) -> str:
             res = fut.result()
             text = res.message
             if not res.success or not clear_message(text):
                 inputs.fail(['fitness_assessor/pause'], f'pause({value}) after {what}: answered '
                                                         f'{res.success} {text!r}')
             m = re.search(r' at (-?[0-9.]+(?:e[+-]?[0-9]+)?) s', text)
-            if m and float(m.group(1)) > last + FAR_FUTURE / 60:
+            if m and float(m.group(1)) > last + STAMP_HORIZON:
                 inputs.fail(['fitness_assessor/pause', 'back_switch/edge'],
-                            f'pause({value}) after {what} took effect at {m.group(1)} s, far '
-                            f'past the newest input at {last:.3f} s (a forged edge\'s stamp)')
+                            f'pause({value}) after {what} took effect at {m.group(1)} s, more '
+                            f'than {STAMP_HORIZON:g} s past the robot\'s time {last:.3f} s (a '
+                            f'forged edge\'s stamp)')
             return text
 
+        def call(value: bool, what: str) -> str:
+            fut = client.call_async(SetBool.Request(data=value))
+            if not d.spin_until(fut.done, ANSWER_TIMEOUT):
+                camp.alive(self, inputs)
+                inputs.fail(['fitness_assessor/pause'], f'pause({value}) after {what}: no answer')
+            return answered(value, what, fut)
+
         def edge(value: bool, stamp) -> None:
-            ed.publish(BackSwitchEdge(header=_header(stamp), pressed=value))
+            ed.publish(BackSwitchEdge(header=Header(stamp=stamp), pressed=value))
 
         while inputs.wanted('fitness_assessor/pause') > 0:
             value = rng.random() < 0.5
@@ -1352,7 +1384,7 @@ class BatchGroup(Group):
                 what = 'no edge'
             else:
                 what = 'a call right before'
-                client.call_async(SetBool.Request(data=not value))
+                unwaited.append((not value, client.call_async(SetBool.Request(data=not value))))
                 inputs.record('fitness_assessor/pause', 'a call not waited for', None)
             call(value, what)
             inputs.record('fitness_assessor/pause', f'pause({value}) after {what}', None)
@@ -1364,10 +1396,12 @@ class BatchGroup(Group):
         if f'at {last:.3f} s' not in text:
             inputs.fail(['fitness_assessor/pause'], f'the clean release was not at the walk\'s '
                                                     f'last stamp: {text!r}')
-
-
-def _header(stamp):
-    return Header(stamp=stamp)
+        for value, fut in unwaited:
+            if not d.spin_until(fut.done, ANSWER_TIMEOUT):
+                inputs.fail(['fitness_assessor/pause'], f'pause({value}) not waited for: never '
+                                                        f'answered')
+            answered(value, 'a call not waited for', fut)
+        inputs.passed()
 
 
 def _bad_frame(rng: random.Random, topic: str, valid, seg: Segment, i: int,
@@ -1679,7 +1713,7 @@ class EngineGroup(Group):
     def specs(self, workdir: Path) -> list[NodeSpec]:
         return [self.on_sim_time('walking_engine', {
             'executor': 'events', 'hold_for_next_gait': True, 'handoff_delay': 1.0,
-            'hold_timeout': 2.0, 'lookahead': 0, 'batch_frames': BATCH})]
+            'lookahead': 0, 'batch_frames': BATCH})]
 
     def run(self, camp: Campaign, inputs: Inputs) -> None:
         d = camp.driver
@@ -1917,6 +1951,11 @@ class EngineGroup(Group):
         fitness/progress is answered until progress comes; no frame from the current gait's
         report + handoff_delay until the next gait comes, which then takes over."""
         inputs = self.inputs
+        # the newest progress the engine read may be older than the last one sent (a forged
+        # one after it took its place in the reader of depth 1): a fresh one, read before the
+        # next answer
+        self._progress(self.last_ns - FRAME_NS)
+        self._step(progress=False)
         limit = self.progress_ns + SECOND_NS
         while self.last_ns <= limit:
             self._step(progress=False)
@@ -2344,18 +2383,25 @@ GROUPS: tuple[type[Group], ...] = (BatchGroup, FramesGroup, EngineGroup, Manager
 
 
 def fuzz_topics(rng: random.Random, n: int, workdir: Path,
-                surfaces: Sequence[str] | None = None, *,
-                exclude: Sequence[str] = ()) -> list[FuzzCount]:
+                surfaces: Sequence[str] | None = None, *, exclude: Sequence[str] = (),
+                measured: dict[str, Any] | None = None) -> list[FuzzCount]:
     """``n`` malformed inputs for each of ``surfaces`` (default: all, in SURFACES' order) on
     every node that reads it, the groups' nodes started once in a leased domain; the counts
     in that order. ``exclude``: kinds of input left out (a word of their description, e.g.
-    ``far-future``)."""
+    ``far-future``). ``measured`` gets each group's seconds and each node's VmRSS (KiB)
+    after its warm-up and after its inputs."""
     names = list(SURFACES) if surfaces is None else list(surfaces)
     unknown = sorted(set(names) - set(SURFACES))
     if unknown:
         raise ValueError(f'no fuzzing surface {unknown} (known: {", ".join(SURFACES)})')
     with leased_domain() as domain_id:
-        return Campaign(rng, n, Path(workdir), names, domain_id, exclude).run()
+        camp = Campaign(rng, n, Path(workdir), names, domain_id, exclude)
+        counts = camp.run()
+    if measured is not None:
+        measured['seconds'] = dict(camp.seconds)
+        measured['rss_kib'] = {label: [p.rss_warm, p.rss_final]
+                               for label, p in camp.procs.items()}
+    return counts
 
 
 def _surface(name: str) -> Surface:

@@ -53,17 +53,19 @@ def run(n: int = 20000, seed: int = 0, surfaces: Any = '', exclude: Any = '') ->
                          f'{", ".join([*TOPIC_SURFACES, *files])})')
     counts: list[FuzzCount] = []
     seconds: dict[str, float] = {}
+    measured: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix='aibo_bench_fuzz_') as tmp:
         topics = [s for s in wanted if s in TOPIC_SURFACES]
         if topics:
             t0 = time.monotonic()
-            counts += fuzz_topics(random.Random(seed), int(n), Path(tmp) / 'topics', topics,
-                                  exclude=_names(exclude))
+            counts += _guarded(topics, lambda: fuzz_topics(
+                random.Random(seed), int(n), Path(tmp) / 'topics', topics,
+                exclude=_names(exclude), measured=measured))
             seconds['topics'] = time.monotonic() - t0
         for name in (s for s in wanted if s in files):
             t0 = time.monotonic()
-            counts.append(files[name](random.Random(f'{seed}/{name}'), int(n),
-                                      Path(tmp) / name.replace('/', '_')))
+            counts += _guarded([name], lambda: [files[name](
+                random.Random(f'{seed}/{name}'), int(n), Path(tmp) / name.replace('/', '_'))])
             seconds[name] = time.monotonic() - t0
     return {
         'benchmark': 'fuzz',
@@ -75,7 +77,21 @@ def run(n: int = 20000, seed: int = 0, surfaces: Any = '', exclude: Any = '') ->
         'surfaces': [c.as_dict() for c in counts],
         'failed': sum(c.failed for c in counts),
         'seconds': seconds,
+        'topic_groups_seconds': measured.get('seconds', {}),
+        'rss_kib_after_warmup_and_inputs': measured.get('rss_kib', {}),
     }
+
+
+def _guarded(names: list[str], run_surfaces) -> list[FuzzCount]:
+    """The counts of ``run_surfaces()``; a surface that raises (a fault of the fuzzer, not
+    of the package) is one failure of each of ``names``, and the other surfaces still run."""
+    try:
+        return run_surfaces()
+    except Exception as exc:  # noqa: BLE001 - reported as the surfaces' failure
+        counts = [FuzzCount(name) for name in names]
+        for c in counts:
+            c.fail(f'the surface itself raised {type(exc).__name__}: {exc}')
+        return counts
 
 
 def summary(result: dict[str, Any]) -> str:
@@ -90,8 +106,8 @@ def summary(result: dict[str, Any]) -> str:
         lines.append(f"  {r['surface']:<{width}}  {r['tried']:>7}  {r['rejected']:>8}  "
                      f"{r['accepted']:>8}  {r['failed']:>6}")
     for r in rows:
-        for f in r['failures']:
-            lines.append(f"  {r['surface']}: {f}")
+        for f in r['failures'][:3]:
+            lines.append(f"  {r['surface']}: {f[:300]}")
     lines.append(f"  {result['failed']} failed in "
                  + ', '.join(f'{k} {v:.0f} s' for k, v in result['seconds'].items()))
     return '\n'.join(lines)
