@@ -190,8 +190,14 @@ def leased_domain():
 
 
 def node_env(domain_id: int) -> dict[str, str]:
+    """The environment of a node process: this process's DDS settings (``aibo-gait`` and the
+    suite give it the package's loopback profile, every socket on 127.0.0.1), or else
+    discovery on this machine; and the leased domain."""
     env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    profile = env.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+    if not (profile and Path(profile).resolve() == (config_dir() / 'dds' /
+                                                    'loopback.xml').resolve()):
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
