@@ -106,8 +106,12 @@ def _near(rng: random.Random, value: Any) -> Any:
         return rng.choice([not value, 'yes', 1, None])
     if isinstance(value, (int, float)):
         big = int(value) * 10 ** 20 if abs(value) < 1e300 else 10 ** 400
-        return rng.choice([value * 1e6, -value, value * -1e-6, 0, value + 1, value - 1,
-                           float('nan'), big, str(value)])
+        try:
+            scaled = [value * 1e6, value * -1e-6]
+        except OverflowError:                # an int beyond a float (10**400)
+            scaled = [float('inf'), 0.0]
+        return rng.choice([*scaled, -value, 0, value + 1, value - 1, float('nan'), big,
+                           str(value)])
     if isinstance(value, str):
         return rng.choice([value[::-1], value + 'x', value.upper(), '', '../' + value,
                            value * 40])

@@ -156,7 +156,10 @@ FAR_FUTURE = 3600.0
 STAMP_HORIZON = 5.0
 #: what rmw_fastrtps' typesupport prints (unthrottled, to stderr) for a sample it drops, besides
 #: rcutils' "error state is being overwritten" block between ``>>> [rcutils|`` and ``<<<``
-RMW_DROP_LINES = ('sequence size exceeds remaining buffer',)
+RMW_DROP_LINES = ('sequence size exceeds remaining buffer',
+                  # rclpy's note when a node's last log line comes as its context shuts down
+                  "Failed to publish log message to rosout: publisher's context is invalid, at "
+                  '/project/src/rcl/publisher.c:423')
 
 # --------------------------------------------------------------------------------------------
 # Processes in a domain of their own

@@ -208,7 +208,9 @@ class EvolutionManagerNode(Node):
 
     def _handle(self, out) -> None:
         log = self.get_logger()
-        where = f'[{out.robot or "."}] {out.gait_id}'
+        # a forged report's id may be any length: the log line stays one short line
+        gid = out.gait_id if len(out.gait_id) <= 80 else out.gait_id[:77] + '...'
+        where = f'[{out.robot or "."}] {gid}'
         if out.kind == 'ignored':
             log.warning(f'{where}: report ignored: {out.reason}')
             return

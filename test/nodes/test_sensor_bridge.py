@@ -97,7 +97,7 @@ def test_bad_commands_rejected_last_valid_held(ros, start_node):
     bridge.stop()
     log = bridge.output()
     for reason in ("unknown joint 'lf_tail'", "missing joint 'rh_knee'", '12 names but 11 values',
-                   "joint 'lf_rotator' is not finite", "joint 'lf_knee' target 3.0000 rad"):
+                   "joint 'lf_rotator' is not finite", "joint 'lf_knee' target 3 rad"):
         assert reason in log, reason
 
 

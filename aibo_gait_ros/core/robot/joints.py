@@ -57,7 +57,7 @@ def validate_command(names: Sequence[str], positions: Sequence[float],
     for k, n in enumerate(JOINT_NAMES):
         if q[k] < lo[k] - LIMIT_TOLERANCE or q[k] > hi[k] + LIMIT_TOLERANCE:
             raise JointCommandError(
-                f'joint command: joint {n!r} target {q[k]:.4f} rad is outside its limits '
+                f'joint command: joint {n!r} target {q[k]:.6g} rad is outside its limits '
                 f'[{lo[k]:.4f}, {hi[k]:.4f}]')
     return np.clip(q, lo, hi)
 
@@ -77,6 +77,6 @@ def validate_commands(commands: np.ndarray, robot: RobotConfig, *,
         n, v = JOINT_NAMES[j], q[k, j]
         if not math.isfinite(v):
             raise JointCommandError(f'{what}: frame {k}: joint {n!r} is not finite ({v})')
-        raise JointCommandError(f'{what}: frame {k}: joint {n!r} target {v:.4f} rad is outside '
+        raise JointCommandError(f'{what}: frame {k}: joint {n!r} target {v:.6g} rad is outside '
                                 f'its limits [{lo[j]:.4f}, {hi[j]:.4f}]')
     return np.clip(q, lo, hi)

@@ -24,7 +24,7 @@ def test_a_batch_is_checked_as_its_frames_one_by_one():
 
 @pytest.mark.parametrize('value, reason', [
     (np.nan, "frame 1: joint 'rf_abductor' is not finite"),
-    (9.0, "frame 1: joint 'rf_abductor' target 9.0000 rad is outside its limits"),
+    (9.0, "frame 1: joint 'rf_abductor' target 9 rad is outside its limits"),
 ])
 def test_a_bad_frame_names_its_frame_and_joint(value, reason):
     rows = np.stack([MID, MID, MID])
