@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from aibo_gait_ros.core.errors import AiboGaitError
+from aibo_gait_ros.core.errors import AiboGaitError, one_line
 from aibo_gait_ros.core.paths import config_dir
 
 #: subcommand -> (module with add_arguments(parser) and run(args) -> int, one-line help)
@@ -134,8 +134,16 @@ def run_tests(args: argparse.Namespace) -> int:
     return subprocess.call(cmd, cwd=root, env=env)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser whose errors are one line (argparse prints its usage first, and an
+    argument holding a newline would spread the reason over several lines)."""
+
+    def error(self, message: str):
+        self.exit(2, f'{self.prog}: error: {one_line(message)} (--help for the usage)\n')
+
+
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable[[argparse.Namespace], int]]]:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='aibo-gait',
         description='Learn fast, smooth walking gaits with the robot in the loop '
                     '(Roefer, RoboCup 2004) on a simulated Sony Aibo (ERS-7, ERS-210).')

@@ -154,7 +154,11 @@ def _entry(raw: Any, k: int, base_dir: Path, source: Path) -> TableEntry:
         raise file_error(GaitParameterError, source, f'{where}needs a non-zero direction '
                                                      f'(x, y, theta)')
     prior = _number(raw.get('prior', 1.0), f'{where}prior', 1e-6, 1e6, source)
-    gait = load_gait(base_dir / gait_name)
+    try:
+        gait = load_gait(base_dir / gait_name)
+    except GaitParameterError as exc:     # the table names the file first (its path is long)
+        raise file_error(GaitParameterError, source, f'{where}gait {shown(gait_name, 40)}: '
+                                                     f'{exc}') from None
     overrides = raw.get('overrides') or {}
     if not isinstance(overrides, Mapping):
         raise file_error(GaitParameterError, source, f'{where}overrides must be a mapping of '
