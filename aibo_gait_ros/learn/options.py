@@ -242,7 +242,7 @@ def load_saved(path: Path, **override: Any) -> tuple[dict[str, Any], LearnOption
     not an object, an unknown option, a value of the wrong kind) is a one-line AiboGaitError
     naming it."""
     if not path.exists():
-        raise AiboGaitError(f'{path} not found: not a learn results folder')
+        raise file_error(AiboGaitError, path, 'not found: not a learn results folder')
     data = load_json(path, AiboGaitError, 'learn options file')
     if not isinstance(data, dict):
         raise file_error(AiboGaitError, path, 'not a JSON object')

@@ -150,7 +150,7 @@ def _entry(raw: Any, k: int, base_dir: Path, source: Path) -> TableEntry:
         raise file_error(GaitParameterError, source, f'{where}direction must be [x, y, theta], '
                                                      f'got {shown(d)}')
     direction = np.array([_number(v, f'{where}direction', -1e6, 1e6, source) for v in d])
-    if not np.any(direction):
+    if not float(np.linalg.norm(direction)) > 0.0:     # (5e-324 has no length either)
         raise file_error(GaitParameterError, source, f'{where}needs a non-zero direction '
                                                      f'(x, y, theta)')
     prior = _number(raw.get('prior', 1.0), f'{where}prior', 1e-6, 1e6, source)

@@ -44,7 +44,7 @@ def constant_twist(moved: Sequence[float], seconds: float) -> np.ndarray:
         s, c = seconds * (1.0 - dth * dth / 6.0), seconds * dth / 2.0
     det = s * s + c * c          # the chord of the arc over its length, squared, × T²
     if det < (0.05 * seconds) ** 2:
-        raise OdometryError(f'a turn of {dth:.2f} rad is too close to whole circles: where '
+        raise OdometryError(f'a turn of {dth:.6g} rad is too close to whole circles: where '
                             f'the robot ended says nothing of its speed; end the walk a '
                             f'half turn earlier or later')
     return np.array([(s * dx + c * dy) / det, (s * dy - c * dx) / det, w])
