@@ -134,3 +134,21 @@ def make_pair() -> NetnsPair:
         pair.delete()
         raise
     return pair
+
+
+@contextlib.contextmanager
+def pair_or_skip():
+    """A :func:`make_pair` for a pytest fixture, deleted afterwards (also on failure); the test
+    is skipped with the reason where namespaces cannot be made."""
+    import pytest
+    reason = unavailable()
+    if reason:
+        pytest.skip(reason)
+    try:
+        pair = make_pair()
+    except NetnsError as exc:
+        pytest.skip(f'network namespaces cannot be made here: {exc}')
+    try:
+        yield pair
+    finally:
+        pair.delete()

@@ -205,17 +205,8 @@ def test_a_default_profiles_file_in_the_working_directory_is_the_users(tmp_path,
 @pytest.fixture
 def machine():
     """A network namespace with lo and one veth end (test/netns.py), deleted afterwards."""
-    reason = netns.unavailable()
-    if reason:
-        pytest.skip(reason)
-    try:
-        pair = netns.make_pair()
-    except netns.NetnsError as exc:
-        pytest.skip(f'network namespaces cannot be made here: {exc}')
-    try:
+    with netns.pair_or_skip() as pair:
         yield pair
-    finally:
-        pair.delete()
 
 
 def _environ(pid: int) -> dict[str, str]:

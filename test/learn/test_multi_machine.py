@@ -48,17 +48,8 @@ class TwoMachineRun:
 @pytest.fixture(scope='module')
 def machines():
     """Two namespaces joined by a veth pair, deleted afterwards (also on failure)."""
-    reason = netns.unavailable()
-    if reason:
-        pytest.skip(reason)
-    try:
-        pair = netns.make_pair()
-    except netns.NetnsError as exc:
-        pytest.skip(f'network namespaces cannot be made here: {exc}')
-    try:
+    with netns.pair_or_skip() as pair:
         yield pair
-    finally:
-        pair.delete()
 
 
 def _start(cmd: list[str], env: dict[str, str], log_path: Path, cwd: Path) -> harness.NodeProcess:

@@ -103,6 +103,16 @@ class _Harness:
                                  and self.sub.get_publisher_count() > 0, 20.0)
         assert ok, proc.output()
 
+    def play_and_compare(self, trial, expected, proc) -> None:
+        """Play the whole trial (the last joint_states last) and check that the node
+        published exactly the core's steps ``expected``."""
+        self.play(trial, hold_last_joint=True)
+        assert self.ros.spin_until(lambda: len(self.steps) >= len(expected), 15.0), proc.output()
+        self.ros.spin_for(0.3)
+        assert len(self.steps) == len(expected)
+        for msg, u in zip(self.steps, expected):
+            _assert_same(msg, u.step)
+
     def play(self, trial, bad: dict[int, str] | None = None, hold_last_joint: bool = False):
         bad = bad or {}
         last = len(trial.stamps) - 1
@@ -146,12 +156,7 @@ def test_node_publishes_the_cores_steps_and_odom(ros, start_node, trial, tmp_pat
     h.wait_connected(proc)
     expected, est = _core_steps(trial)
     assert len(expected) >= 4
-    h.play(trial, hold_last_joint=True)
-    assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
-    ros.spin_for(0.3)
-    assert len(h.steps) == len(expected)
-    for msg, u in zip(h.steps, expected):
-        _assert_same(msg, u.step)
+    h.play_and_compare(trial, expected, proc)
     # odom: frames and covariance layout, and the last one is the core's pose dead-reckoned
     # from the last step to the last frame (published after every input was processed)
     assert ros.spin_until(lambda: h.odom and h.odom[-1].header.stamp.sec * 1e9 +
@@ -309,12 +314,7 @@ def test_far_future_stamps_are_rejected_and_move_no_frontier(ros, start_node, tr
         p.publish(m)
     ros.spin_for(0.3)
     expected, _ = _core_steps(trial)
-    h.play(trial, hold_last_joint=True)
-    assert ros.spin_until(lambda: len(h.steps) >= len(expected), 15.0), proc.output()
-    ros.spin_for(0.3)
-    assert len(h.steps) == len(expected)
-    for msg, u in zip(h.steps, expected):
-        _assert_same(msg, u.step)
+    h.play_and_compare(trial, expected, proc)
     out = proc.output()
     for topic in ('joint_states', 'foot_contacts', 'step_phase'):
         assert f'rejected {topic} stamped 2000000000.000 s' in out, out
