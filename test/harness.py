@@ -8,7 +8,6 @@ discovery LOCALHOST carried out by the loopback profile of ``aibo-gait``
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import signal
 import subprocess
@@ -18,35 +17,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
-LOCK_DIR = Path(os.environ.get('AIBO_GAIT_LOCK_DIR', '/tmp/aibo_gait_domains'))
-DOMAIN_RANGE = range(110, 200)   # Fast DDS supports 0..232 on Linux; keep clear of 0 and users
-
-
 @dataclass
 class DomainLease:
     domain_id: int
-    _fd: int
+    _held: contextlib.ExitStack
 
     def release(self) -> None:
-        with contextlib.suppress(OSError):
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
+        self._held.close()
 
 
 def lease_domain() -> DomainLease:
-    """A ROS_DOMAIN_ID that no other process on this machine holds right now."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = os.getpid() % len(DOMAIN_RANGE)
-    for k in range(len(DOMAIN_RANGE)):
-        d = DOMAIN_RANGE[(start + k) % len(DOMAIN_RANGE)]
-        fd = os.open(LOCK_DIR / f'{d}.lock', os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        return DomainLease(d, fd)
-    raise RuntimeError('no free ROS_DOMAIN_ID in the test range')
+    """A ROS_DOMAIN_ID that no other process on this machine holds right now (the pool of
+    aibo_gait_ros.bench._domains, shared with the benchmarks), until :meth:`DomainLease.release`."""
+    from aibo_gait_ros.bench._domains import leased_domain
+    held = contextlib.ExitStack()
+    return DomainLease(held.enter_context(leased_domain()), held)
 
 
 def loopback_env(env: dict[str, str]) -> dict[str, str]:

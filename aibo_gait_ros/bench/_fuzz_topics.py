@@ -69,7 +69,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import fcntl
 import math
 import os
 import random
@@ -100,6 +99,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from aibo_gait_ros.bench._domains import leased_domain
 from aibo_gait_ros.bench._fuzzing import FuzzCount, Surface, clear_message
 from aibo_gait_ros.cdr import CdrError, CdrReader
 from aibo_gait_ros.conversions import (BATCH_STAMP_FIELDS, FOOT_CONTACTS_FIELDS, IMU_FIELDS,
@@ -165,31 +165,7 @@ RMW_DROP_LINES = ('sequence size exceeds remaining buffer',
 # Processes in a domain of their own
 # --------------------------------------------------------------------------------------------
 
-#: the test suite's pool (test/harness.py): a bench run and the tests never share a domain
-LOCK_DIR = Path(os.environ.get('AIBO_GAIT_LOCK_DIR', '/tmp/aibo_gait_domains'))
-DOMAIN_RANGE = range(110, 200)
-
-
-@contextlib.contextmanager
-def leased_domain():
-    """A ROS_DOMAIN_ID no other process on this machine holds (a lock file per id)."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = os.getpid() % len(DOMAIN_RANGE)
-    for k in range(len(DOMAIN_RANGE)):
-        d = DOMAIN_RANGE[(start + k) % len(DOMAIN_RANGE)]
-        fd = os.open(LOCK_DIR / f'{d}.lock', os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        try:
-            yield d
-        finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
-            os.close(fd)
-        return
-    raise RuntimeError(f'no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}')
+# the test suite's pool (bench._domains): a bench run and the tests never share a domain
 
 
 def node_env(domain_id: int) -> dict[str, str]:
