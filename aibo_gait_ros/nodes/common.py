@@ -271,7 +271,7 @@ class StampHorizon:
     node's own time base, the node clock — in accelerated mode the robot's sim time (``/clock``,
     ``use_sim_time``; 0 until the first clock message, where sim time starts), in real-time mode
     the system clock the robot's stamps are mapped to. A stamp beyond it is told (at most once
-    a second per kind, :class:`Warnings`) and counted in :attr:`rejected`; the caller drops the
+    a second per kind, :class:`Warnings`); the caller drops the
     message before it reaches the core, so no frontier, queue or table moves. Stamps in the past
     pass: each core orders them against its own frontiers. Under sim time before the first
     clock message (a node restarted mid-run while the robot waits for it) nothing can be judged
@@ -281,11 +281,6 @@ class StampHorizon:
         self._clock = node.get_clock()
         self.horizon = float(horizon)
         self._warnings = warnings
-        self.rejected = 0
-
-    def limit(self, extra: float = 0.0) -> float:
-        """The newest stamp accepted now (s): node clock + horizon + ``extra``."""
-        return self._clock.now().nanoseconds * 1e-9 + self.horizon + extra
 
     def ok(self, stamp: float, what: str, extra: float = 0.0) -> bool:
         """True if ``stamp`` (s) is at most the horizon (+ ``extra``) ahead of the node clock;
@@ -294,7 +289,6 @@ class StampHorizon:
         limit = now_ns * 1e-9 + self.horizon + extra
         if stamp <= limit or (now_ns == 0 and self._clock.ros_time_is_active):
             return True
-        self.rejected += 1
         self._warnings.warn(f'rejected {what} stamped {stamp:.3f} s: more than '
                             f'{self.horizon + extra:g} s ahead of the node clock '
                             f'({limit - self.horizon - extra:.3f} s)', kind=f'future {what}')
